@@ -43,10 +43,8 @@ from wrenchid.identify.result import (
     ModeResult,
     ParameterEstimate,
     estimates_from_fit,
-    file_sha256,
     method_record,
     scaled,
-    time_ranges,
 )
 from wrenchid.identify.signals import (
     contiguous_holdout,
@@ -527,18 +525,8 @@ def identify_flight(
     for lg in logs:
         fl = lg.flight
         fitted = lg.use & ~lg.hold
-        data.append(DataUsed(
-            path=str(fl.path) if fl.path else "",
-            sha256=file_sha256(fl.path) if fl.path and fl.path.exists() else "",
-            format=formats[lg.index] if formats is not None else "",
-            mode="flight",
-            duration_s=float(fl.t[-1] - fl.t[0]) if len(fl) else 0.0,
-            fit_ranges_s=time_ranges(lg.t, fitted),
-            holdout_ranges_s=time_ranges(lg.t, lg.hold),
-            samples_fit=int(np.count_nonzero(fitted)),
-            samples_holdout=int(np.count_nonzero(lg.hold)),
-            excluded=lg.excluded,
-        ))
+        data.append(DataUsed.of_log(fl, formats[lg.index] if formats is not None else "",
+                                    "flight", lg.t, fitted, lg.hold, lg.excluded))
     return ModeResult(mode="flight", parameters=tuple(params), fits=tuple(fits), data=tuple(data),
                       frames=frames, warnings=tuple(dict.fromkeys(warnings)))
 

@@ -14,7 +14,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -23,6 +23,9 @@ from numpy.typing import NDArray
 from wrenchid.identify.regression import FitQuality, LinearFit
 from wrenchid.identify.signals import runs
 from wrenchid.vehicle import Vehicle
+
+if TYPE_CHECKING:
+    from wrenchid.align import Flight
 
 __all__ = [
     "DataUsed",
@@ -35,6 +38,10 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+PROPULSION_UNITS = {"k_t": "N/(rad/s)²", "k_q": "N·m/(rad/s)²", "i_r": "kg·m²", "k_q0": "N·m/A",
+                    "k_q1": "N·m/A²", "c_t": "1", "c_q": "1"}
+"""Units of the per-group propulsion parameters, by key."""
 
 
 def _num(x: float | None, digits: int = 8) -> float | None:
@@ -180,6 +187,25 @@ class DataUsed:
             "samples_holdout": self.samples_holdout,
             "excluded": {k: int(v) for k, v in self.excluded.items()},
         }
+
+    @classmethod
+    def of_log(cls, flight: Flight, fmt: str, mode: str, t: FloatArray, fitted: NDArray[np.bool_],
+               hold: NDArray[np.bool_], excluded: Mapping[str, int]) -> DataUsed:
+        """Provenance of ``flight`` used in ``mode``: hash, duration, and the fitted and
+        held-out samples given as masks over ``t`` (s, the samples the fit saw)."""
+        path = flight.path
+        return cls(
+            path=str(path) if path else "",
+            sha256=file_sha256(path) if path and path.exists() else "",
+            format=fmt,
+            mode=mode,
+            duration_s=float(flight.t[-1] - flight.t[0]) if len(flight) else 0.0,
+            fit_ranges_s=time_ranges(t, fitted),
+            holdout_ranges_s=time_ranges(t, hold),
+            samples_fit=int(np.count_nonzero(fitted)),
+            samples_holdout=int(np.count_nonzero(hold)),
+            excluded=excluded,
+        )
 
 
 @dataclass(frozen=True)

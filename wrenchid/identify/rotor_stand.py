@@ -30,15 +30,14 @@ from wrenchid.align import Flight
 from wrenchid.errors import ConfigError, DataError, StreamMissing, WrenchidError
 from wrenchid.identify.regression import Design, LinearFit, fit_linear, quality
 from wrenchid.identify.result import (
+    PROPULSION_UNITS,
     DataUsed,
     FitRecord,
     ModeResult,
     ParameterEstimate,
     estimates_from_fit,
-    file_sha256,
     method_record,
     scaled,
-    time_ranges,
 )
 from wrenchid.identify.signals import (
     contiguous_holdout,
@@ -59,8 +58,6 @@ __all__ = ["RotorStandOptions", "identify_rotor_stand"]
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-_UNITS = {"k_t": "N/(rad/s)²", "k_q": "N·m/(rad/s)²", "i_r": "kg·m²", "k_q0": "N·m/A",
-          "k_q1": "N·m/A²"}
 _OUTLIER_Z = 3.5
 _MIN_R2 = 0.99
 
@@ -423,7 +420,7 @@ def identify_rotor_stand(
             fit = files[0].fits[name][0]
         pooled[name] = fit
         keys = list(design.names)
-        units = [_UNITS[k.rsplit(".", 1)[1]] for k in keys]
+        units = [PROPULSION_UNITS[k.rsplit(".", 1)[1]] for k in keys]
         priors = [getattr(vehicle.propulsion[group], k.rsplit(".", 1)[1]) for k in keys]
         fit_name = f"rotor.{name}"
         ests = estimates_from_fit(fit, fit_name, keys, units,
@@ -481,18 +478,8 @@ def identify_rotor_stand(
         fl = ff.flight
         use = ff.use if ff.use is not None else np.zeros(len(fl), dtype=bool)
         hold = ff.hold if ff.hold is not None else np.zeros(len(fl), dtype=bool)
-        data.append(DataUsed(
-            path=str(fl.path) if fl.path else "",
-            sha256=file_sha256(fl.path) if fl.path and fl.path.exists() else "",
-            format=formats[ff.index] if formats is not None else "",
-            mode="rotor-stand",
-            duration_s=float(fl.t[-1] - fl.t[0]) if len(fl) else 0.0,
-            fit_ranges_s=time_ranges(fl.t, use & ~hold),
-            holdout_ranges_s=time_ranges(fl.t, hold),
-            samples_fit=int(np.count_nonzero(use & ~hold)),
-            samples_holdout=int(np.count_nonzero(hold)),
-            excluded=ff.excluded,
-        ))
+        data.append(DataUsed.of_log(fl, formats[ff.index] if formats is not None else "",
+                                    "rotor-stand", fl.t, use & ~hold, hold, ff.excluded))
     return ModeResult(mode="rotor-stand", parameters=tuple(params), fits=tuple(fit_records),
                       data=tuple(data), frames=frames, warnings=tuple(dict.fromkeys(warnings)),
                       table=table)

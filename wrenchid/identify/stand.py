@@ -36,15 +36,14 @@ from wrenchid.errors import ConfigError, DataError, StreamMissing
 from wrenchid.identify.inputs import rotor_inputs
 from wrenchid.identify.regression import Design, LinearFit, fit_linear, quality
 from wrenchid.identify.result import (
+    PROPULSION_UNITS,
     DataUsed,
     FitRecord,
     ModeResult,
     ParameterEstimate,
     estimates_from_fit,
-    file_sha256,
     method_record,
     scaled,
-    time_ranges,
 )
 from wrenchid.identify.signals import (
     at_native_samples,
@@ -67,8 +66,6 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 CHANNELS = ("fx", "fy", "fz", "mx", "my", "mz")
-_UNITS = {"k_t": "N/(rad/s)²", "k_q": "N·m/(rad/s)²", "i_r": "kg·m²", "k_q0": "N·m/A",
-          "k_q1": "N·m/A²", "c_t": "1", "c_q": "1"}
 
 
 @dataclass(frozen=True)
@@ -392,7 +389,7 @@ def _design(
             keys.append(f"propulsion.{g}.k_q")
             if kind == "speed_accel":
                 keys.append(f"propulsion.{g}.i_r")
-    units = [_UNITS[k.rsplit(".", 1)[1]] for k in keys]
+    units = [PROPULSION_UNITS[k.rsplit(".", 1)[1]] for k in keys]
     fixed = [g for g in vehicle.groups if g not in groups]
     model_channels = tuple(
         c for c in range(6)
@@ -764,18 +761,7 @@ def identify_stand(
     for lg, fl in zip(logs, flights, strict=True):
         fmt = formats[lg.index] if formats is not None else ""
         fitted = lg.on & ~lg.hold
-        data.append(DataUsed(
-            path=str(fl.path) if fl.path else "",
-            sha256=file_sha256(fl.path) if fl.path and fl.path.exists() else "",
-            format=fmt,
-            mode="stand",
-            duration_s=float(fl.t[-1] - fl.t[0]) if len(fl) else 0.0,
-            fit_ranges_s=time_ranges(lg.t, fitted),
-            holdout_ranges_s=time_ranges(lg.t, lg.hold),
-            samples_fit=int(np.count_nonzero(fitted)),
-            samples_holdout=int(np.count_nonzero(lg.hold)),
-            excluded=lg.excluded,
-        ))
+        data.append(DataUsed.of_log(fl, fmt, "stand", lg.t, fitted, lg.hold, lg.excluded))
     return ModeResult(mode="stand", parameters=tuple(params), fits=tuple(fits), data=tuple(data),
                       frames=frames, warnings=tuple(dict.fromkeys(warnings)))
 
