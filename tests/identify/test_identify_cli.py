@@ -139,3 +139,38 @@ def test_missing_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     code = main(["identify", str(tmp_path / "nope.mcap"), "-v", str(HEXA), "-o",
                  str(tmp_path / "p.yaml")])
     _one_line_error(capsys, code, "nope.mcap")
+
+
+def _ramp_inputs(tmp_path: Path) -> tuple[Path, Path]:
+    import numpy as np
+    from test_identify_rotor_stand import write_ramp_csv  # type: ignore[import-not-found]
+
+    v = tmp_path / "rotor.yaml"
+    v.write_text("name: r\nmass: 0.1\ninertia: [1.0e-4, 1.0e-4, 1.0e-4]\nrotors:\n"
+                 "  - {position: [0, 0, 0], spin: 1, diameter: 0.254, group: main}\n"
+                 "propulsion: {main: {}}\n", encoding="utf-8")
+    log = tmp_path / "run.csv"
+    write_ramp_csv(log, np.random.default_rng(0), 9.2e-6, 1.34e-7, 4e-5, 0.017, 6e-4)
+    return v, log
+
+
+def test_output_folders_are_created(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    v, log = _ramp_inputs(tmp_path)
+    out = tmp_path / "new" / "sub" / "p.yaml"
+    code = main(["identify", str(log), "-v", str(v), "-o", str(out),
+                 "--report-data", str(tmp_path / "rd")])
+    assert code == 0, capsys.readouterr().err
+    assert load_vehicle(out).propulsion["main"].k_t == pytest.approx(9.2e-6, rel=0.01)
+    assert sorted(p.name for p in out.parent.iterdir()) == ["p.yaml"]  # no temporary left
+
+
+def test_output_under_a_file_writes_nothing(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    v, log = _ramp_inputs(tmp_path)
+    blocker = tmp_path / "afile"
+    blocker.write_text("x", encoding="utf-8")
+    rd = tmp_path / "rd"
+    code = main(["identify", str(log), "-v", str(v), "-o", str(blocker / "p.yaml"),
+                 "--report-data", str(rd)])
+    _one_line_error(capsys, code, "afile", "not a directory")
+    assert not rd.exists()

@@ -109,6 +109,14 @@ def register(app: typer.Typer) -> None:
                                   "(inputs are never overwritten)")
         if report_data is not None and report_data.exists() and not report_data.is_dir():
             raise ConfigError(f"--report-data: {report_data} exists and is not a directory")
+        if output.is_dir():
+            raise ConfigError(f"--output: {output} is a directory; name the vehicle file to "
+                              "write (e.g. params.yaml)")
+        for parent in output.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise ConfigError(f"--output: {parent} is a file, not a directory")
+                break
         opts = IdentifyOptions(
             mode=mode, holdout=holdout, loss=loss, cutoff_hz=cutoff, group=group,
             rotor_inertia=rotor_inertia,  # type: ignore[arg-type]
@@ -125,9 +133,26 @@ def register(app: typer.Typer) -> None:
         result = identify(logs, veh, opts)
         for w in result.warnings:
             warn(w)
-        if report_data is not None:
-            result.write_report_data(report_data)
-        result.save(output)
+        _write(result, output, report_data)
         typer.echo(format_table(result))
         typer.echo(f"wrote {output}" + (f" and {report_data}/identify.json" if report_data
                                         else ""))
+
+
+def _write(result: IdentificationResult, output: Path, report_data: Path | None) -> None:
+    """Write the vehicle file and the report data so that a failure leaves neither half-done:
+    the vehicle file goes to a temporary name first and is renamed after the report data."""
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ConfigError(f"--output: cannot create {output.parent} ({err.strerror})") from None
+    tmp = output.with_name(f".{output.name}.pending")
+    try:
+        result.save(tmp)
+        if report_data is not None:
+            result.write_report_data(report_data)
+        tmp.replace(output)
+    except OSError as err:
+        raise ConfigError(f"--output: cannot write {output} ({err.strerror})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
