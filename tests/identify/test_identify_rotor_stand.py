@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wrenchid.errors import StreamMissing
+from wrenchid.errors import DataError, StreamMissing
 from wrenchid.identify.api import IdentifyOptions, identify
 from wrenchid.vehicle import Vehicle, k_q_to_c_q, k_t_to_c_t, vehicle_from_dict
 
@@ -136,3 +136,48 @@ def test_negative_thrust_and_torque_are_flipped(shared_data: Path) -> None:
     assert res.parameter("propulsion.main.k_q").value > 0
     assert any("thrust logged negative" in w for w in res.warnings)
     assert any("no single propeller diameter" in w for w in res.warnings)
+
+
+def test_implausible_coefficients_are_warned(tmp_path: Path) -> None:
+    """C_T of the ramp rotor is k_T (2π)² / (ρ D⁴) = 0.071 at D = 0.254 m, a real propeller's
+    value; telling the vehicle file D = 0.0254 m (a unit slip) makes it 10⁴ times larger."""
+    csv = tmp_path / "ramp.csv"
+    write_ramp_csv(csv, np.random.default_rng(2), 9.2e-6, 1.34e-7, 4.0e-5, 0.017, 6.0e-4)
+    good = identify([csv], one_rotor(0.254), IdentifyOptions())
+    assert good.parameter("propulsion.main.c_t").value == pytest.approx(
+        9.2e-6 * (2 * math.pi) ** 2 / (1.225 * 0.254**4), rel=0.01)
+    assert not any("range of real propellers" in w for w in good.warnings)
+    bad = identify([csv], one_rotor(0.0254), IdentifyOptions())
+    msgs = [w for w in bad.warnings if "range of real propellers" in w]
+    assert len(msgs) == 2 and "propulsion.main.c_t" in msgs[0] and "pole_pairs" in msgs[0]
+
+
+def _emax() -> Vehicle:
+    return one_rotor(0.0508, "emax")
+
+
+@pytest.mark.shared_data
+def test_a_failed_current_fit_keeps_the_file(shared_data: Path) -> None:
+    """Two of the RCbenchmark step tests have too few steps with a current for (8); their thrust
+    and torque fits still count, and a noisy torque cell alone does not make a file an
+    outlier."""
+    d = shared_data / "thruststand_test" / "datasets"
+    files = [d / f"StepsTest_2020-06-16_{s}.csv" for s in ("214537", "220231", "220513")]
+    res = identify(files, _emax(), IdentifyOptions())
+    table = res.results[0].table
+    assert table is not None
+    row = table.set_index("file")
+    for f in files[:2]:
+        assert "not fitted" not in str(row.loc[f.name, "flags"])
+        assert row.loc[f.name, "k_t"] > 0
+        assert any(f.name in w and "K_q0/K_q1 not fitted" in w for w in res.warnings)
+    assert not row.loc["StepsTest_2020-06-16_220513.csv", "outlier"]
+
+
+@pytest.mark.shared_data
+def test_every_file_failing_names_the_reasons(shared_data: Path) -> None:
+    d = shared_data / "thruststand_test" / "datasets"
+    files = [d / f"StepsTest_2020-06-16_{s}.csv" for s in ("214454", "214916")]
+    with pytest.raises(DataError, match=r"every one of the 2 files .*214454\.csv: .*rotor "
+                                        r"turning.*214916\.csv"):
+        identify(files, _emax(), IdentifyOptions())

@@ -28,8 +28,8 @@ from wrenchid.logs import open_log
 from wrenchid.recording import ReadOptions, Recording
 from wrenchid.vehicle import Vehicle
 
-__all__ = ["MODES", "IdentifyOptions", "apply_parameters", "detect_mode", "identify",
-           "identify_recordings"]
+__all__ = ["MODES", "PLAUSIBLE", "IdentifyOptions", "apply_parameters", "detect_mode", "identify",
+           "identify_recordings", "plausibility_warnings"]
 
 MODES = ("auto", "stand", "rotor-stand", "flight")
 _ORDER = ("rotor-stand", "stand", "flight")
@@ -186,6 +186,27 @@ def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, Mod
     return v, replace(result, parameters=tuple(params))
 
 
+# Ranges that real propellers fall in (rev/s convention, T = C_T ρ n² D⁴, Q = C_Q ρ n² D⁵):
+# static thrust coefficients of hobby and research propellers lie around 0.05-0.2 and torque
+# coefficients around 0.002-0.02; the bounds leave a wide margin on either side.
+PLAUSIBLE = {"c_t": (0.01, 0.4), "c_q": (3e-4, 0.06)}
+
+
+def plausibility_warnings(result: ModeResult) -> list[str]:
+    """Warnings for coefficients outside the range of real propellers (:data:`PLAUSIBLE`),
+    which almost always means a unit or set-up mistake rather than an unusual rotor."""
+    out = []
+    for p in result.parameters:
+        lo_hi = PLAUSIBLE.get(p.key.rsplit(".", 1)[-1])
+        if lo_hi is None or lo_hi[0] <= p.value <= lo_hi[1]:
+            continue
+        out.append(
+            f"{result.mode}: {p.key} = {p.value:.4g} is outside the range of real propellers "
+            f"({lo_hi[0]:g}-{lo_hi[1]:g}); check the rotor-speed unit (RPM or electrical RPM: "
+            "pole_pairs), the propeller diameter and the thrust and torque units")
+    return out
+
+
 def identification_section(results: Sequence[ModeResult], options: IdentifyOptions
                            ) -> dict[str, Any]:
     """The ``identification`` mapping written into the vehicle file."""
@@ -255,7 +276,8 @@ def identify_recordings(
                 cog=o.cog, hover=o.hover, cog_torque=o.cog_torque), formats, upstream=earlier)
         notes = [i.message if str(r.path) in i.message else f"{r.path}: {i.message}"
                  for r in recs for i in r.issues]
-        res = replace(res, warnings=tuple(dict.fromkeys(notes + list(res.warnings))))
+        res = replace(res, warnings=tuple(dict.fromkeys(
+            notes + list(res.warnings) + plausibility_warnings(res))))
         v, res = apply_parameters(v, res)
         results.append(res)
     section = identification_section(results, o)

@@ -9,9 +9,11 @@ Per file, three linear fits of eqs. (6)-(8) for one rotor:
 
 Stands that log thrust or torque negative are flipped (and the file flagged). With many files a
 table gives one row per file; files whose thrust coefficient is far from their peers' (robust
-z-score of log k_T above 3.5, peers chosen with ``compare_by``), whose fit explains less than
-99 % of the variance, or which cannot be fitted at all, are flagged as outliers, and the pooled
-fit over the other files is what goes into the vehicle's group.
+z-score of log k_T above 3.5, peers chosen with ``compare_by``), whose thrust fit explains less
+than 99 % of the variance, or which cannot be fitted at all, are flagged as outliers, and the
+pooled fit over the other files is what goes into the vehicle's group. A poor torque or current
+fit is noted but does not make a file an outlier, and a current fit that cannot be made (too few
+samples with a current) leaves the file's thrust and torque fits standing.
 """
 
 from __future__ import annotations
@@ -232,10 +234,12 @@ def _prepare(flight: Flight, o: RotorStandOptions, index: int, sample0: int,
         with_ir = o.rotor_inertia == "on" or (o.rotor_inertia == "auto" and timed)
         if with_ir:
             if not timed:
-                raise ConfigError(
-                    f"{where}: --rotor-inertia on needs a time series; this file has no real "
-                    "time (steady-state points)"
-                )
+                why = ("it holds steady-state points without a real time"
+                       if "nominal_rate_hz" in flight.metadata else
+                       f"it is sampled at {flight.rate_hz:.3g} Hz, below the 20 Hz needed to "
+                       "differentiate the rotor speed" if flight.rate_hz < 20.0 else
+                       f"it has only {n} samples (at least 100 are needed)")
+                raise ConfigError(f"{where}: --rotor-inertia on needs a time series, but {why}")
             wdot = derivative(w_f, flight.dt)
             excited = float(np.sqrt(np.mean(wdot[idx] ** 2))) > 0.1 * median
             if o.rotor_inertia == "on" or excited:
@@ -269,10 +273,18 @@ def _prepare(flight: Flight, o: RotorStandOptions, index: int, sample0: int,
 
 def _fit_all(ff: _FileFit, designs: dict[str, Design], holds: dict[str, BoolArray],
              loss: str) -> None:
-    for name, d in designs.items():
+    for name, d in list(designs.items()):
         h = holds[name]
-        fit = fit_linear(d.subset(~h), loss=loss,
-                         context=f"{ff.flight.path}: rotor-stand {name} fit")
+        try:
+            fit = fit_linear(d.subset(~h), loss=loss,
+                             context=f"{ff.flight.path}: rotor-stand {name} fit")
+        except WrenchidError as err:
+            if name != "current":
+                raise
+            # the current model is optional: the thrust and torque fits of the file stand
+            ff.notes.append(f"K_q0/K_q1 not fitted ({err})")
+            del designs[name], holds[name]
+            continue
         ff.fits[name] = (fit, d, h)
 
 
@@ -377,7 +389,10 @@ def identify_rotor_stand(
         for name, (fit, d, h) in ff.fits.items():
             r2 = quality(d.subset(~h), fit.theta).r2_mean
             if math.isfinite(r2) and r2 < _MIN_R2:
-                ff.flags.append(f"{name} fit R² {r2:.4f} < {_MIN_R2}")
+                # a poor thrust fit makes the file an outlier; load cells for torque are far
+                # noisier than for thrust, so a poor torque or current fit is only noted
+                (ff.flags if name == "thrust" else ff.notes).append(
+                    f"{name} fit R² {r2:.4f} < {_MIN_R2}")
         z = zscore.get(ff.index)
         if z is not None and abs(z) > _OUTLIER_Z:
             ff.flags.append(f"k_T {'above' if z > 0 else 'below'} its peers (robust z {z:+.1f})")
@@ -389,8 +404,10 @@ def identify_rotor_stand(
     good = [(ff, d, h) for ff, d, h in all_designs if not is_outlier(ff)] if multi else \
         list(all_designs)
     if not good:
-        raise DataError("rotor-stand: every file was flagged as an outlier or failed; see the "
-                        "table (--report-data) for the reasons")
+        reasons = [f"{_stem(ff.flight)}: {ff.error or '; '.join(ff.flags)}" for ff in files]
+        more = f" (and {len(reasons) - 3} more)" if len(reasons) > 3 else ""
+        raise DataError(f"rotor-stand: every one of the {len(files)} files was flagged as an "
+                        f"outlier or failed: {' | '.join(reasons[:3])}{more}")
     if multi:
         n_bad = len(files) - len(good)
         if n_bad:
