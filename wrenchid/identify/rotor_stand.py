@@ -234,12 +234,12 @@ def _prepare(flight: Flight, o: RotorStandOptions, index: int, sample0: int,
         with_ir = o.rotor_inertia == "on" or (o.rotor_inertia == "auto" and timed)
         if with_ir:
             if not timed:
-                why = ("it holds steady-state points without a real time"
+                reason = ("it holds steady-state points without a real time"
                        if "nominal_rate_hz" in flight.metadata else
                        f"it is sampled at {flight.rate_hz:.3g} Hz, below the 20 Hz needed to "
                        "differentiate the rotor speed" if flight.rate_hz < 20.0 else
                        f"it has only {n} samples (at least 100 are needed)")
-                raise ConfigError(f"{where}: --rotor-inertia on needs a time series, but {why}")
+                raise ConfigError(f"{where}: --rotor-inertia on needs a time series, but {reason}")
             wdot = derivative(w_f, flight.dt)
             excited = float(np.sqrt(np.mean(wdot[idx] ** 2))) > 0.1 * median
             if o.rotor_inertia == "on" or excited:
