@@ -385,3 +385,55 @@ def test_force_torque_sensor_is_the_reference_on_a_stand(sim_datasets: Path,
     (log_dir / "log.mcap").unlink()
     html = build_report([out])
     assert "the replayed log is not there any more" in html
+
+
+def test_unrelated_identifications_get_one_table_iv_each(tmp_path: Path) -> None:
+    """Two rotors identified on their own stands: each Table IV holds only its own rotor's
+    values (the shown C_t is C_T = k_T (2π)² / (ρ D⁴) of that rotor's simulated k_T)."""
+    sys_path = str(Path(__file__).resolve().parents[1] / "identify")
+    import sys
+
+    sys.path.insert(0, sys_path)
+    try:
+        from test_identify_rotor_stand import write_ramp_csv  # type: ignore[import-not-found]
+    finally:
+        sys.path.remove(sys_path)
+    dirs, truth = [], {}
+    for name, kt, diameter in (("rotor-a", 9.2e-6, 0.254), ("rotor-b", 2.1e-6, 0.178)):
+        v = tmp_path / f"{name}.yaml"
+        v.write_text(f"name: {name}\nmass: 0.1\ninertia: [1.0e-4, 1.0e-4, 1.0e-4]\nrotors:\n"
+                     f"  - {{position: [0, 0, 0], spin: 1, diameter: {diameter}, group: main}}\n"
+                     "propulsion: {main: {}}\n", encoding="utf-8")
+        log = tmp_path / f"{name}.csv"
+        write_ramp_csv(log, np.random.default_rng(5), kt, kt / 70, 4e-5, 0.017, 6e-4)
+        rd = tmp_path / f"rd-{name}"
+        assert main(["identify", str(log), "-v", str(v), "-o", str(tmp_path / f"{name}-p.yaml"),
+                     "--report-data", str(rd)]) == 0
+        dirs.append(rd)
+        truth[name] = kt * (2 * math.pi) ** 2 / (1.225 * diameter**4)
+    html = build_report(dirs)
+    headers, tables = parse_tables(html)
+    keys = sorted(k for k in tables if k.startswith("table-iv"))
+    assert len(keys) == 2
+    for key, name in zip(keys, ("rotor-a", "rotor-b"), strict=True):
+        ct = next(r for r in tables[key] if r[1].text == "C_t")
+        assert ct[2].number == pytest.approx(truth[name], rel=0.01)
+    assert "Identified parameters of rotor-b" in html
+
+
+def test_table_iv_leaves_out_rejected_values(tmp_path: Path) -> None:
+    from wrenchid.report.identify import table_iv
+    from wrenchid.report.inputs import IdentifyData
+
+    params = [
+        {"key": "propulsion.main.k_t", "value": 3.7e-8, "unit": "N/(rad/s)²"},
+        {"key": "propulsion.main.c_t", "value": 0.11, "unit": "1", "applied": False,
+         "derived_from": "propulsion.main.k_t"},
+        {"key": "inertia.xx", "value": 2.9e-5, "unit": "kg·m²"},
+        {"key": "inertia.zz", "value": -1.2e-6, "unit": "kg·m²", "applied": False,
+         "note": "not a physical inertia"},
+    ]
+    d = IdentifyData(tmp_path, "cf", {"vehicle": "cf", "modes": [{"parameters": params}]}, {})
+    _, rows = table_iv([d])
+    shown = {r[1]: r[2].value for r in rows}
+    assert shown == {"k_T": 3.7e-8, "C_t": 0.11, "𝓘,xx": 2.9e-5}

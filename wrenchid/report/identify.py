@@ -39,6 +39,7 @@ __all__ = [
     "identify_section",
     "parameter_rows",
     "table_iv",
+    "vehicle_chains",
 ]
 
 PARAMETER_HEADERS = ("parameter", "value", "std error", "95 % low", "95 % high", "unit",
@@ -124,13 +125,17 @@ def _groups(params: Sequence[Mapping[str, Any]]) -> list[str]:
 def table_iv(items: Sequence[IdentifyData]) -> tuple[list[str], list[list[Any]]]:
     """Headers and rows of the Table IV layout over every identification in the report.
 
-    Later results win for the same key (flight mode refines mass and k_T after a stand run).
+    Meant for the results of one vehicle (see :func:`vehicle_chains`): later results win for the
+    same key (flight mode refines mass and k_T after a stand run). Values identify rejected
+    (``applied: false`` and not merely derived, like C_T from k_T; e.g. a non-physical inertia)
+    are left out.
     """
     values: dict[str, Mapping[str, Any]] = {}
     for d in items:
         for m in d.manifest.get("modes", []):
             for p in m.get("parameters") or []:
-                values[str(p.get("key"))] = p
+                if p.get("applied", True) is not False or p.get("derived_from"):
+                    values[str(p.get("key"))] = p
     params = list(values.values())
     groups = _groups(params)
     heads = ["parameter", "symbol", *groups, "unit"] if groups else ["parameter", "symbol",
@@ -157,6 +162,16 @@ def table_iv(items: Sequence[IdentifyData]) -> tuple[list[str], list[list[Any]]]
             rows.append([f"{name} {ax}", f"{sym},{ax}", Num(finite(p.get("value")))]
                         + [""] * (width - 1) + [str(p.get("unit", ""))])
     return heads, rows
+
+
+def vehicle_chains(items: Sequence[IdentifyData]) -> list[tuple[str, list[IdentifyData]]]:
+    """The identifications grouped by the vehicle they were run on (in order of first
+    appearance), so that a stand run and the flight run after it share one Table IV while
+    unrelated rotors and airframes each get their own."""
+    chains: dict[str, list[IdentifyData]] = {}
+    for d in items:
+        chains.setdefault(str(d.manifest.get("vehicle") or ""), []).append(d)
+    return list(chains.items())
 
 
 def identify_figure_count(d: IdentifyData) -> int:
@@ -592,11 +607,14 @@ def identify_section(ctx: Context, items: Sequence[IdentifyData]) -> Section:
                      "stand and flight logs (Section III, Table IV): linear least squares with "
                      "autocorrelation-robust standard errors; C_T and C_Q in the rev/s "
                      "convention T = ρ C_T n² D⁴, Q = ρ C_Q n² D⁵.</p>")
-    heads, rows = table_iv(items)
-    if rows:
-        sec.intro.append(table(heads, rows, caption="Identified parameters in the layout of "
-                               "Table IV (coaxial groups side by side)",
-                               table_id=ctx.anchor("table-iv"), row_headers=True))
+    chains = vehicle_chains(items)
+    for name, chain in chains:
+        heads, rows = table_iv(chain)
+        if rows:
+            of = f" of {name}" if len(chains) > 1 and name else ""
+            sec.intro.append(table(heads, rows, caption=f"Identified parameters{of} in the "
+                                   "layout of Table IV (coaxial groups side by side)",
+                                   table_id=ctx.anchor("table-iv"), row_headers=True))
     for d in items:
         sec.blocks.extend(_mode_blocks(ctx, d))
     return sec
