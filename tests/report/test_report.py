@@ -412,7 +412,7 @@ def test_unrelated_identifications_get_one_table_iv_each(tmp_path: Path) -> None
         dirs.append(rd)
         truth[name] = kt * (2 * math.pi) ** 2 / (1.225 * diameter**4)
     html = build_report(dirs)
-    headers, tables = parse_tables(html)
+    _, tables = parse_tables(html)
     keys = sorted(k for k in tables if k.startswith("table-iv"))
     assert len(keys) == 2
     for key, name in zip(keys, ("rotor-a", "rotor-b"), strict=True):
