@@ -200,3 +200,22 @@ def test_crazyflie_thrust_coefficient_and_inertia(shared_data: Path) -> None:
         p = res.parameter(f"inertia.{ax}")
         assert p.std_error > 0 and p.ci95[0] < p.value < p.ci95[1]
         assert np.isfinite(p.value)
+
+
+def test_undetermined_inertia_and_cog_keep_the_prior(truth: Vehicle) -> None:
+    """An estimate the logs do not determine (a 4 cm CoG height ± 12 cm, a moment ± 400 %) is
+    reported but not written; determined ones are written."""
+    from wrenchid.identify.api import apply_parameters
+    from wrenchid.identify.result import ParameterEstimate
+
+    def est(key: str, value: float, se: float) -> ParameterEstimate:
+        return ParameterEstimate(key, value, se, (value - 2 * se, value + 2 * se), "", "f")
+
+    res = ModeResult("flight", (est("inertia.xx", 0.004, 0.016), est("inertia.yy", 0.031, 1e-4),
+                                est("cog.x", 0.002, 1e-4), est("cog.z", 0.04, 0.12)), (), ())
+    v, out = apply_parameters(truth, res)
+    assert v.inertia[0, 0] == truth.inertia[0, 0] and v.inertia[1, 1] == 0.031
+    assert v.cog[2] == truth.cog[2] and v.cog[0] == 0.002
+    applied = {p.key: p.applied for p in out.parameters}
+    assert applied == {"inertia.xx": False, "inertia.yy": True, "cog.x": True, "cog.z": False}
+    assert sum("not written" in w for w in out.warnings) == 2

@@ -139,18 +139,32 @@ _INERTIA_INDEX = {"xx": (0, 0), "yy": (1, 1), "zz": (2, 2), "xy": (0, 1), "xz": 
                   "yz": (1, 2)}
 
 
+UNDETERMINED_INERTIA = 0.5
+"""A principal moment whose standard error exceeds this fraction of its value is not written."""
+UNDETERMINED_COG = 5e-3
+"""A CoG component whose standard error exceeds this (m) is not written."""
+
+
+def _undetermined(what: str) -> str:
+    return f"not determined by these logs ({what}); the prior is kept"
+
+
 def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, ModeResult]:
     """The vehicle with a mode's estimates written in, and the result with ``applied`` flags.
 
     C_T / C_Q are derived (their k_T / k_Q are written). An inertia that is not positive
     definite or violates the triangle inequality is not applied (the vehicle file would be
-    invalid); the estimate stays in the identification section with a note.
+    invalid), nor is a principal moment with a relative standard error above
+    :data:`UNDETERMINED_INERTIA` or a CoG component with a standard error above
+    :data:`UNDETERMINED_COG`: the logs do not determine them. Such estimates stay in the
+    identification section with a note, and the vehicle file keeps its prior.
     """
     v = vehicle
     params = list(result.parameters)
     inertia = np.array(v.inertia, dtype=float)
     touched_inertia = False
     cog = np.array(v.cog, dtype=float)
+    skipped: list[str] = []
     for i, p in enumerate(params):
         parts = p.key.split(".")
         if parts[0] == "propulsion" and len(parts) == 3:
@@ -159,10 +173,20 @@ def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, Mod
             else:
                 params[i] = replace(p, applied=False)
         elif parts[0] == "inertia":
+            if parts[1][0] == parts[1][1] and p.relative_error > UNDETERMINED_INERTIA:
+                params[i] = replace(p, applied=False, note=_undetermined(
+                    f"relative standard error {p.relative_error:.0%}"))
+                skipped.append(f"{result.mode}: {p.key} not written: {params[i].note}")
+                continue
             a, b = _INERTIA_INDEX[parts[1]]
             inertia[a, b] = inertia[b, a] = p.value
             touched_inertia = True
         elif parts[0] == "cog":
+            if p.std_error > UNDETERMINED_COG:
+                params[i] = replace(p, applied=False, note=_undetermined(
+                    f"standard error {p.std_error * 1e3:.3g} mm"))
+                skipped.append(f"{result.mode}: {p.key} not written: {params[i].note}")
+                continue
             cog["xyz".index(parts[1])] = p.value
         elif p.key == "mass":
             if p.value > 0:
@@ -181,8 +205,10 @@ def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, Mod
                                                f"flight: identified inertia {note}"))
         else:
             v = replace(v, inertia=inertia)
-    if any(p.key.startswith("cog.") for p in params):
+    if any(p.key.startswith("cog.") and p.applied for p in params):
         v = replace(v, cog=cog)
+    if skipped:
+        result = replace(result, warnings=(*result.warnings, *skipped))
     return v, replace(result, parameters=tuple(params))
 
 
