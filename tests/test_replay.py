@@ -433,3 +433,29 @@ def test_ardrone_bag_without_rotor_speeds(shared_data: Path, tmp_path: Path,
                  str(bag), "rotor speeds", "actuator_command", "wrench_command",
                  "streams present: attitude, imu, position", "--topic rotor_speed=")
     assert "Traceback" not in err
+
+
+def test_a_vehicle_file_that_contradicts_the_log_is_warned(
+        runs: dict[str, dict[str, Path]]) -> None:
+    """The simulated hover is carried by its rotors at exactly the weight: the true vehicle
+    gives no plausibility warning; a mass typed in grams (×1000) makes the rotors' thrust a
+    thousandth of the weight, and is said."""
+    paths = runs["hover"]
+    good = _replay(paths)
+    assert not [w for w in good.warnings if "weight" in w]
+    truth = load_vehicle(paths["vehicle"])
+    grams = dataclasses.replace(truth, mass=truth.mass * 1000.0)
+    bad = run_replay(paths["log"], grams)
+    msg = [w for w in bad.warnings if "median thrust" in w]
+    assert len(msg) == 1 and "0.001 x the weight" in msg[0] and "mass (kg)" in msg[0]
+
+
+def test_a_wrong_imu_frame_is_warned(runs: dict[str, dict[str, Path]]) -> None:
+    """Reading the ROS (FLU) log as NED flips the accelerometer's z: the free-flight force
+    bias becomes about twice the weight, and is said."""
+    paths = runs["hover"]
+    res = run_replay(paths["log"], load_vehicle(paths["vehicle"]), ReplayOptions(frame="ned"))
+    msg = [w for w in res.warnings if "free-flight force bias" in w]
+    assert len(msg) == 1 and "IMU frame" in msg[0]
+    weight = res.vehicle.mass * 9.80665
+    assert float(np.linalg.norm(res.bias.mean[:3])) == pytest.approx(2 * weight, rel=0.1)

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from wrenchid import __version__
 from wrenchid.align import Flight, align
@@ -52,6 +53,7 @@ from wrenchid.estimate import (
     estimate,
     estimator_input,
 )
+from wrenchid.frames import GRAVITY
 from wrenchid.isolate import Isolation, IsolationConfig, isolate
 from wrenchid.recording import ReadOptions
 from wrenchid.vehicle import Vehicle
@@ -61,6 +63,7 @@ __all__ = [
     "EVENT_COLUMNS",
     "ReplayOptions",
     "ReplayResult",
+    "plausibility_warnings",
     "replay",
     "run_replay",
     "write_replay",
@@ -294,8 +297,52 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
                             "detection threshold; its contact point is uncertain")
     if bias.n_samples == 0:
         warnings.append("no free-flight samples: the bias report is empty")
+    warnings.extend(plausibility_warnings(control.tau, bias, vehicle))
     return ReplayResult(path, log_format, vehicle, opts, flight, control, est, det, iso, bias,
                         tuple(warnings))
+
+
+FloatArray = NDArray[np.float64]
+
+THRUST_WEIGHT_RANGE = (0.5, 2.0)
+"""Median thrust over weight while the rotors carry the vehicle, outside which the vehicle
+file and the log cannot both be right."""
+BIAS_WEIGHT_FRACTION = 0.3
+"""Free-flight force bias, as a fraction of the weight, above which the set-up is suspect."""
+
+
+def plausibility_warnings(tau: FloatArray, bias: BiasReport, vehicle: Vehicle) -> list[str]:
+    """Warnings for a vehicle file and log that cannot both be right.
+
+    In any flight the rotors carry the weight on average: a median thrust (over the samples
+    with more than a tenth of the largest thrust) outside :data:`THRUST_WEIGHT_RANGE` times 𝓜g
+    means a wrong mass (grams for kilograms), k_T or rotor-speed unit. A free-flight force bias
+    above :data:`BIAS_WEIGHT_FRACTION` of the weight means the same, or a wrong IMU frame.
+
+    Args:
+        tau: (n, 6) control wrench (N, N·m, body FRD).
+        bias: the free-flight bias report.
+        vehicle: the vehicle file used.
+    """
+    out = []
+    weight = vehicle.mass * GRAVITY
+    thrust = np.abs(tau[:, 2])
+    thrust = thrust[np.isfinite(thrust)]
+    hint = ("check the mass (kg), k_T, the rotor-speed unit (rad/s; electrical RPM needs "
+            "pole_pairs) and the IMU frame (--frame)")
+    if thrust.size and float(thrust.max()) > 0:
+        median = float(np.median(thrust[thrust > 0.1 * float(thrust.max())]))
+        ratio = median / weight
+        if not THRUST_WEIGHT_RANGE[0] <= ratio <= THRUST_WEIGHT_RANGE[1]:
+            out.append(f"the rotors' median thrust in flight is {median:.4g} N, {ratio:.3g} x "
+                       f"the weight 𝓜g = {weight:.4g} N: the vehicle file and the log disagree; "
+                       + hint)
+    if bias.n_samples:
+        f_bias = float(np.linalg.norm(bias.mean[:3]))
+        if f_bias > BIAS_WEIGHT_FRACTION * weight:
+            out.append(f"the free-flight force bias is {f_bias:.4g} N, {f_bias / weight:.0%} of "
+                       f"the weight: estimates this far off are not trustworthy; " + hint)
+    return out
 
 
 def _repair_rotor_speeds(flight: Flight, vehicle: Vehicle) -> tuple[Flight, list[str]]:
