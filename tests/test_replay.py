@@ -359,22 +359,8 @@ def test_bad_input_one_line_nothing_written(runs: dict[str, dict[str, Path]], tm
 
 # ---- real data -------------------------------------------------------------------------------
 
-CRAZYFLIE = """\
-# Crazyflie 2.1 Brushless, the model published with the nanodrone-sysid-benchmark
-# (Busetto et al.): m = 0.045 kg, J, arm 0.0353 m (X layout), k_T, k_Q; ESC eRPM / 6 pole pairs
-name: crazyflie-2.1-brushless
-mass: 0.045
-inertia: [2.3951e-5, 2.3951e-5, 3.2347e-6]
-rotors:
-  - {position: [0.0353, 0.0353, 0.0], axis: [0, 0, -1], spin: 1, group: main}
-  - {position: [-0.0353, 0.0353, 0.0], axis: [0, 0, -1], spin: -1, group: main}
-  - {position: [-0.0353, -0.0353, 0.0], axis: [0, 0, -1], spin: 1, group: main}
-  - {position: [0.0353, -0.0353, 0.0], axis: [0, 0, -1], spin: -1, group: main}
-propulsion:
-  main: {k_t: 3.72e-8, k_q: 7.74e-12}
-pole_pairs: 6
-hull: {box: [0.10, 0.10, 0.03]}
-"""
+CRAZYFLIE = Path(__file__).resolve().parents[1] / "datasets" / "vehicles" / \
+    "crazyflie21_brushless.yaml"
 
 
 @pytest.mark.shared_data
@@ -387,11 +373,9 @@ def test_crazyflie_free_flight_bias(shared_data: Path, tmp_path: Path, flight: s
     logged world-frame specific force is rotated into the body, an independent check of the
     propulsion model and of the frames. The two eRPM glitch rows of the multisine flight
     (1.9e6 and 6e6 eRPM) are repaired, reported, and cannot become collisions."""
-    vehicle_file = tmp_path / "crazyflie.yaml"
-    vehicle_file.write_text(CRAZYFLIE)
     log = (shared_data / "nanodrone-sysid-benchmark" / "processed" / "train"
            / f"{flight}_20251017_run1.parquet")
-    res = run_replay(log, load_vehicle(vehicle_file))
+    res = run_replay(log, load_vehicle(CRAZYFLIE))
     weight = 0.045 * 9.81
     bias = res.bias
     assert bias.duration_s > 0.3 * (res.flight.t[-1] - res.flight.t[0])

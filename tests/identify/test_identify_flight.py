@@ -168,19 +168,21 @@ AUTHORS_KT = 3.72e-8
 AUTHORS_J = (2.3951e-5, 2.3951e-5, 3.2347e-6)
 
 
-def crazyflie(with_kt: bool) -> Vehicle:
-    """The authors' model (their motor layout and signs, in body FRD; propeller size not given,
-    so no C_T)."""
-    a = 0.0353
-    rotors = [{"position": [x, y, 0.0], "axis": [0, 0, -1], "spin": s, "group": "main"}
-              for x, y, s in ((a, a, -1), (-a, a, 1), (-a, -a, -1), (a, -a, 1))]
-    prop: dict[str, float] = {"k_q": 7.74e-12}
-    if with_kt:
-        prop["k_t"] = AUTHORS_KT
-    return vehicle_from_dict({
-        "name": "crazyflie-2.1-brushless", "mass": 0.045, "inertia": list(AUTHORS_J),
-        "rotors": rotors, "propulsion": {"main": prop}, "pole_pairs": 6,
-    }, source="crazyflie")
+CRAZYFLIE = ROOT / "datasets" / "vehicles" / "crazyflie21_brushless.yaml"
+
+
+def crazyflie(with_kt: bool, flip_spins: bool = False) -> Vehicle:
+    """The shipped vehicle file of the authors' model (propeller size not given, so no C_T),
+    optionally without k_T or with every spin reversed."""
+    import yaml
+
+    data = yaml.safe_load(CRAZYFLIE.read_text(encoding="utf-8"))
+    if not with_kt:
+        del data["propulsion"]["main"]["k_t"]
+    if flip_spins:
+        for r in data["rotors"]:
+            r["spin"] = -r["spin"]
+    return vehicle_from_dict(data, source=str(CRAZYFLIE))
 
 
 @pytest.mark.shared_data
@@ -199,7 +201,12 @@ def test_crazyflie_thrust_coefficient_and_inertia(shared_data: Path) -> None:
     for ax in ("xx", "yy", "zz"):
         p = res.parameter(f"inertia.{ax}")
         assert p.std_error > 0 and p.ci95[0] < p.value < p.ci95[1]
-        assert np.isfinite(p.value)
+        assert p.value > 0
+    # the shipped spins are the ones the flights agree with: reversed, the yaw torque runs
+    # against the yaw acceleration and I_zz comes out negative
+    flipped = identify(files, crazyflie(with_kt=False, flip_spins=True),
+                       IdentifyOptions(mode="flight"))
+    assert flipped.parameter("inertia.zz").value < 0
 
 
 def test_undetermined_inertia_and_cog_keep_the_prior(truth: Vehicle) -> None:
