@@ -443,3 +443,13 @@ def test_imu_from_angular_velocity_and_acceleration(shared_data: Path) -> None:
     airborne = rec.streams["landed"].t_ns[np.flatnonzero(first == 0)[0]]
     np.testing.assert_allclose(imu.values[imu.t_ns < airborne - 10**9, 2].mean(), -9.81,
                                atol=0.1)
+
+
+@pytest.mark.shared_data
+def test_magic_bytes_decide_over_a_text_suffix(shared_data: Path, tmp_path: Path) -> None:
+    """A ULog saved as .csv is read as the ULog it is (docs/formats-ulog-csv.md)."""
+    from wrenchid.logs import detect_format
+
+    copy = tmp_path / "sample.csv"
+    copy.write_bytes(_sample(shared_data).read_bytes())
+    assert detect_format(copy) == "ulog"
