@@ -470,3 +470,20 @@ def test_integer_stamps_with_a_missing_cell_stay_exact(tmp_path: Path) -> None:
     rec = read(p, ReadOptions())
     np.testing.assert_array_equal(rec.streams["voltage"].t_ns, [t0, t0 + 3])
     assert any("1 rows have no time" in i.message for i in rec.issues)
+
+
+def test_a_last_row_cut_short_is_dropped_and_reported(tmp_path: Path) -> None:
+    """A file cut mid-row (copy interrupted): the partial row is not data; a complete last row
+    without a line end is."""
+    text = ("t_us,imu.accel_x,imu.accel_y,imu.accel_z,imu.gyro_x,imu.gyro_y,imu.gyro_z\n"
+            "1000,0,0,-9.81,0,0,0\n2000,0,0,-9.81,0,0,0\n3000,0.5,0,-9.")
+    cut = tmp_path / "cut.csv"
+    cut.write_text(text)
+    rec = read(cut, ReadOptions())
+    np.testing.assert_array_equal(rec.streams["imu"].t_ns, [1_000_000, 2_000_000])
+    msgs = [i.message for i in rec.issues if i.kind == "truncated"]
+    assert len(msgs) == 1 and "4 of 7 fields" in msgs[0] and "cut.csv" in msgs[0]
+    whole = tmp_path / "whole.csv"
+    whole.write_text(text + "81,0,0,0")
+    rec = read(whole, ReadOptions())
+    assert rec.streams["imu"].t_ns.size == 3 and not rec.issues

@@ -32,7 +32,7 @@ from wrenchid.logs.tabular import (
     read_wrenchid,
     split_unit,
 )
-from wrenchid.recording import CANONICAL_STREAMS, ReadOptions, Recording, Series
+from wrenchid.recording import CANONICAL_STREAMS, Issue, ReadOptions, Recording, Series
 
 __all__ = ["read", "read_table_file", "write_csv"]
 
@@ -201,7 +201,28 @@ def read_table_file(path: Path) -> Table:
     int_cols = [h for h in time_cols if _integer_time(h)]
     df = _parse(path, body, enc, sep, names, decimal, time_cols, int_cols, first_row,
                 len(headers))
-    return _to_table(path, df, headers, time_cols, notes, "csv")
+    issues = []
+    fields = _last_row_cut_short(data, enc, sep, len(headers))
+    if fields is not None and len(df):
+        df = df.iloc[:-1]
+        issues.append(Issue("truncated", "", f"{path}: the last row has {fields} of "
+                            f"{len(headers)} fields and no line end (the file looks cut short); "
+                            "dropped"))
+    table = _to_table(path, df, headers, time_cols, notes, "csv")
+    table.issues.extend(issues)
+    return table
+
+
+def _last_row_cut_short(data: bytes, enc: str, sep: str, width: int) -> int | None:
+    """The field count of a last row that ends without a line end and has fewer fields than
+    the header (a file cut short while being written or copied), else None."""
+    if not data or data.endswith((b"\n", b"\r")):
+        return None
+    last = data[max(data.rfind(b"\n"), data.rfind(b"\r")) + 1:].decode(enc, errors="replace")
+    if not last.strip():
+        return None
+    n = len(_cells(last, sep))
+    return n if n < width else None
 
 
 def _parse(path: Path, body: memoryview, enc: str, sep: str, names: list[str], decimal: str,

@@ -221,6 +221,7 @@ class Table:
         n_rows: number of data rows.
         container: ``csv`` or ``parquet``.
         notes: what the container reader noticed (encoding, separator...), for metadata.
+        issues: what the container reader worked around (e.g. a last row cut short).
     """
 
     path: Path
@@ -231,6 +232,7 @@ class Table:
     n_rows: int
     container: str
     notes: dict[str, Any] = field(default_factory=dict)
+    issues: list[Issue] = field(default_factory=list)
 
 
 def time_to_ns(raw: NDArray[Any], unit: str, where: str) -> tuple[IntArray, NDArray[np.bool_]]:
@@ -587,7 +589,8 @@ def _one_clock(b: _Build, table: Table, t_ns: IntArray, t_ok: NDArray[np.bool_]
     taken = Table(path=table.path, headers=table.headers,
                   numeric={h: v[idx] for h, v in table.numeric.items()},
                   raw_time={h: v[idx] for h, v in table.raw_time.items()}, text=table.text,
-                  n_rows=int(idx.size), container=table.container, notes=table.notes)
+                  n_rows=int(idx.size), container=table.container, notes=table.notes,
+                  issues=table.issues)
     return taken, t, np.ones(idx.size, dtype=bool)
 
 
@@ -706,6 +709,7 @@ def read_wrenchid(
         LogError: no time column, unknown units, malformed canonical column sets.
     """
     b = build or _Build(table.path, options, fmt, "wrenchid")
+    b.issues.extend(table.issues)
     tc = _time_column(table)
     if tc is None:
         cols = ", ".join(table.headers[:12]) or "none"
@@ -819,6 +823,7 @@ def read_stand(table: Table, options: ReadOptions, layout: str = "rcbenchmark") 
     options = replace(options, n_rotors=None)
     b = _Build(table.path, options, "rcbenchmark", layout)
     b.metadata.update(table.notes)
+    b.issues.extend(table.issues)
     def unit_of(h: str) -> str:
         return _split_paren(h)[1]
 
@@ -990,6 +995,7 @@ def read_nanodrone(table: Table, options: ReadOptions, fmt: str) -> Recording:
     """
     b = _Build(table.path, options, fmt, "nanodrone-sysid-benchmark")
     b.metadata.update(table.notes)
+    b.issues.extend(table.issues)
     t_ns, t_ok = time_to_ns(table.raw_time["t"], "s", f"{table.path}: column 't'")
     table, t_ns, t_ok = _one_clock(b, table, t_ns, t_ok)
     frame = b.frame_of("ros")
