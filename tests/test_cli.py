@@ -68,3 +68,30 @@ def test_bad_frame(tmp_path: Path) -> None:
     p = tmp_path / "x.csv"
     p.write_text("t,a\n0,1\n")
     _one_line_error(run("inspect", str(p), "--frame", "enu"), "--frame")
+
+
+APPENDIX = Path(__file__).resolve().parents[1] / "datasets" / "gains" / "appendix.yaml"
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
+def test_an_unwritable_output_is_one_line() -> None:
+    """/proc/self is a directory nobody, not even root, can create files in: the file
+    system's refusal is one line naming the file, exit 2."""
+    _one_line_error(run("iss", str(APPENDIX), "-o", "/proc/self", "--no-sweeps"), "/proc/self")
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+def test_ctrl_c_exits_130_and_writes_nothing(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    out = tmp_path / "sim"
+    proc = subprocess.Popen([sys.executable, "-m", "wrenchid", "simulate", "hover", "-o",
+                             str(out), "--duration", "3600"], stderr=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, text=True)
+    time.sleep(8.0)  # well past start-up (about 2 s) and into the simulation
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert not out.exists() or not any(out.iterdir())

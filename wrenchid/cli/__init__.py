@@ -1,8 +1,9 @@
 """The ``wrenchid`` command line: thin typer commands over the library.
 
-The library raises :class:`~wrenchid.errors.WrenchidError`; :func:`main` turns it into one line
-on stderr and exit status 2. Each command lives in a module of its own with a ``register(app)``
-function listed in :data:`COMMANDS`.
+The library raises :class:`~wrenchid.errors.WrenchidError`; :func:`main` turns it, and an
+``OSError`` of the file system (an unwritable output, a full disk), into one line on stderr and
+exit status 2; Ctrl-C gives exit status 130. Each command lives in a module of its own with a
+``register(app)`` function listed in :data:`COMMANDS`.
 """
 
 from __future__ import annotations
@@ -64,9 +65,12 @@ for _module in COMMANDS:
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for unusable input)."""
     try:
-        app(args=argv, prog_name="wrenchid", standalone_mode=False)
+        status = app(args=argv, prog_name="wrenchid", standalone_mode=False)
     except WrenchidError as err:
         sys.stderr.write(f"wrenchid: error: {err}\n")
+        return 2
+    except OSError as err:  # the file system refused: a read-only or full disk, a bad path
+        sys.stderr.write(f"wrenchid: error: {_os_error(err)}\n")
         return 2
     except typer.Exit as err:
         return int(err.exit_code or 0)
@@ -83,7 +87,21 @@ def main(argv: list[str] | None = None) -> int:
             err.show()
             return err.exit_code
         raise
+    if isinstance(status, int) and status:
+        # typer turns Ctrl-C into exit status 130 and returns it when not standalone
+        if status == 130:
+            sys.stderr.write("wrenchid: interrupted\n")
+        return status
     return 0
+
+
+def _os_error(err: OSError) -> str:
+    """One line for an OSError: the file(s), then the system's reason."""
+    names = [str(n) for n in (err.filename, err.filename2) if n is not None]
+    reason = err.strerror or str(err)
+    if not names:
+        return f"cannot read or write a file ({reason})"
+    return f"{' -> '.join(names)}: {reason}"
 
 
 def entry_point() -> None:
