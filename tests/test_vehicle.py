@@ -183,3 +183,28 @@ def test_invalid_yaml_names_the_line(tmp_path: Path) -> None:
     p = _write(tmp_path, "mass: [1, 2\ninertia: 3\n")
     with pytest.raises(VehicleError, match=r"bad\.yaml: line \d+: not valid YAML"):
         load_vehicle(p)
+
+
+HB_TEXT = (Path(__file__).resolve().parents[1] / "datasets" / "vehicles" /
+           "hummingbird.yaml").read_text(encoding="utf-8")
+
+
+def test_a_key_given_twice_is_an_error(tmp_path: Path) -> None:
+    """PyYAML would keep the last of two `mass:` lines silently; the user meant one."""
+    p = tmp_path / "v.yaml"
+    p.write_text(HB_TEXT + "mass: 5.5\n", encoding="utf-8")
+    line = HB_TEXT.count("\n") + 1
+    with pytest.raises(VehicleError, match=rf"v\.yaml: line {line}: .*key 'mass' appears twice"):
+        load_vehicle(p)
+    p.write_text(HB_TEXT.replace("k_t: 5.3e-6,", "k_t: 5.3e-6, k_t: 1.0e-4,"), encoding="utf-8")
+    with pytest.raises(VehicleError, match="key 'k_t' appears twice"):
+        load_vehicle(p)
+
+
+def test_exponent_numbers_without_a_point_are_numbers(tmp_path: Path) -> None:
+    p = tmp_path / "v.yaml"
+    p.write_text(HB_TEXT.replace("mass: 0.55", "mass: 55e-2").replace("k_t: 5.3e-6",
+                                                                        "k_t: 53e-7"),
+                 encoding="utf-8")
+    v = load_vehicle(p)
+    assert v.mass == 0.55 and v.propulsion["main"].k_t == pytest.approx(5.3e-6, rel=1e-12)
