@@ -631,3 +631,28 @@ def test_messages_that_do_not_fit_their_type_are_skipped(tmp_path):
     assert rec.issues[0].message.startswith("/imu: 2 messages could not be decoded")
     with pytest.raises(LogError, match=r"m\.mcap: /imu: 2 messages could not be decoded"):
         open_log(path, ReadOptions(strict=True))
+
+
+def test_a_damaged_message_index_does_not_lose_its_chunk(tmp_path):
+    """One flipped byte in a Message Index record (the chunk and its CRC intact): every
+    message is still read, in order, from the chunk itself, and the damage is reported."""
+    from mcap.reader import make_reader
+
+    *_, topics = flight(600)
+    whole = write_ros2(tmp_path / "whole.mcap", topics, chunk_size=8000)
+    with whole.open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) > 3
+    ci = summary.chunk_indexes[2]
+    first = min(ci.message_index_offsets.values())
+    data = bytearray(whole.read_bytes())
+    data[first] ^= 0xFF  # the opcode of the chunk's first Message Index record
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    ref = open_log(whole)
+    rec = open_log(bad)
+    assert {t.topic: t.count for t in rec.topics} == {t.topic: t.count for t in ref.topics}
+    np.testing.assert_array_equal(rec.stream("imu").t_ns, ref.stream("imu").t_ns)
+    assert [i.kind for i in rec.issues] == ["corrupt"]
+    assert f"chunk at byte {ci.chunk_start_offset}: message index unreadable" in \
+        rec.issues[0].message

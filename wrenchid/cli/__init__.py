@@ -64,6 +64,11 @@ for _module in COMMANDS:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for unusable input)."""
+    import logging
+
+    # the readers log what they work around and also record it as issues, which the commands
+    # print once, prefixed; without a handler logging's last resort would print it a 2nd time
+    logging.getLogger("wrenchid").addHandler(logging.NullHandler())
     try:
         status = app(args=argv, prog_name="wrenchid", standalone_mode=False)
     except WrenchidError as err:

@@ -90,6 +90,7 @@ class _Part:
     start: int = -1
     size: int = 0
     error: str | None = None
+    note: str | None = None
 
 
 @dataclass
@@ -237,7 +238,8 @@ def _message_indexes(buf: bytes | memoryview) -> dict[int, NDArray[np.uint64]]:
     while pos + 9 <= len(buf):
         op, length = _REC.unpack_from(buf, pos)
         if op != OP_MESSAGE_INDEX or pos + 9 + length > len(buf):
-            break
+            # the chunk index says these bytes hold Message Index records only
+            raise _Corrupt(f"byte {pos} of the message indexes is not a Message Index record")
         cid = _U16.unpack_from(buf, pos + 9)[0]
         n = _U32.unpack_from(buf, pos + 11)[0]
         if n % 16 or 6 + n > length:
@@ -477,6 +479,13 @@ class _Reader:
                 p.add_log_times(arr[:, 0].astype(np.int64))
                 self.c.messages += int(arr.shape[0])
 
+    def _chunk_note(self, where: int, what: str) -> None:
+        msg = f"{self.path}: chunk at byte {where}: {what}"
+        if self.asm.options.strict:
+            raise LogError(msg + " (strict mode)")
+        self.asm.issue("corrupt", "", msg)
+        log.warning(msg)
+
     def _bad_chunk(self, where: int, why: str) -> None:
         self.c.bad_chunks += 1
         self.c.first_error = self.c.first_error or why
@@ -591,7 +600,9 @@ class _Reader:
                     index = _message_indexes(self.read_at(first, ci.message_index_length))
                 parts.append(_Part(ci, index))
             except _Corrupt as err:
-                parts.append(_Part(ci, None, error=f"message index unreadable ({err})"))
+                # the chunk itself carries every message (and its CRC): read it without
+                parts.append(_Part(ci, None, note=f"message index unreadable ({err}); the "
+                                                  "chunk was read without it"))
         needed = [p for p in parts if p.error is None
                   and (p.index is None or self._needed(p.index))]
         buf = buffers.get()
@@ -662,6 +673,8 @@ class _Reader:
         buf = group.buf
         whole: list[_Part] = []
         for part in group.parts:
+            if part.note is not None and part.error is None:
+                self._chunk_note(part.chunk.offset, part.note)
             if part.error is not None:
                 self._bad_chunk(part.chunk.offset, part.error)
             elif part.start < 0:
@@ -669,11 +682,18 @@ class _Reader:
                 self._index_times(part.index)
                 self.c.chunks += 1
             elif part.index is None or any(cid not in self.plans for cid in part.index):
-                # no index, or channels defined inside the chunk: walk its records
+                # no index, or channels defined inside the chunk: walk its records, after the
+                # chunks before it so that the messages stay in file order
+                self._located_parts(buf, whole)
+                whole = []
                 chunk = bytes(buf[part.start:part.start + part.size])
                 self._decoded_chunk(part.chunk.offset, chunk, part.index)
             else:
                 whole.append(part)
+        self._located_parts(buf, whole)
+
+    def _located_parts(self, buf: bytearray, whole: list[_Part]) -> None:
+        """Feed indexed, decompressed chunks of a group in one batch."""
         if not whole:
             return
         try:
@@ -733,7 +753,10 @@ class _Reader:
             nonlocal pending, pending_index
             if pending is not None:
                 where, content = pending
-                index = _message_indexes(b"".join(pending_index)) if pending_index else None
+                try:
+                    index = _message_indexes(b"".join(pending_index)) if pending_index else None
+                except _Corrupt:
+                    index = None  # the chunk is walked record by record instead
                 self.chunk(where, content, index or None)
             pending, pending_index = None, []
 
