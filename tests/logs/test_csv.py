@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -487,3 +488,16 @@ def test_a_last_row_cut_short_is_dropped_and_reported(tmp_path: Path) -> None:
     whole.write_text(text + "81,0,0,0")
     rec = read(whole, ReadOptions())
     assert rec.streams["imu"].t_ns.size == 3 and not rec.issues
+
+
+@pytest.mark.parametrize("header", ["t", "time", "t[ms]", "t_us"])
+def test_times_that_overflow_nanoseconds_are_refused(tmp_path: Path, header: str) -> None:
+    """Nanosecond stamps (1.5e18) under a seconds/ms/µs header would wrap int64 (9.2e18 ns);
+    the message names the file and the column and suggests the unit."""
+    p = tmp_path / "w.csv"
+    p.write_text(f"{header},imu.accel_x,imu.accel_y,imu.accel_z,imu.gyro_x,imu.gyro_y,"
+                 "imu.gyro_z\n1513209600000000000,0,0,-9.81,0,0,0\n"
+                 "1513209600001000000,0,0,-9.81,0,0,0\n")
+    with pytest.raises(LogError, match=rf"w\.csv: column '{re.escape(header)}'.*do not fit "
+                                       r"64-bit nanoseconds.*unit"):
+        read(p, ReadOptions())

@@ -235,6 +235,9 @@ class Table:
     issues: list[Issue] = field(default_factory=list)
 
 
+_INT64_MAX = int(np.iinfo(np.int64).max)
+
+
 def time_to_ns(raw: NDArray[Any], unit: str, where: str) -> tuple[IntArray, NDArray[np.bool_]]:
     """Stamps (ns) from a time column, exactly for integer columns.
 
@@ -247,14 +250,24 @@ def time_to_ns(raw: NDArray[Any], unit: str, where: str) -> tuple[IntArray, NDAr
         ``(t_ns, ok)``: stamps and a mask of rows that had a finite time.
 
     Raises:
-        LogError: for an unknown time unit or a column with no usable time.
+        LogError: for an unknown time unit, a column with no usable time, or times that do not
+            fit int64 nanoseconds in the stated unit.
     """
     key = normalise_unit(unit) if unit else "s"
     if key not in _UNITS["time"]:
         raise LogError(f"{where}: unknown time unit {unit!r}; expected one of s, ms, us, ns")
     factor = int(_UNITS["time"][key][0])
+    limit = _INT64_MAX // factor
+
+    def overflow(biggest: float) -> LogError:
+        return LogError(f"{where}: times up to {biggest:.4g} {key} do not fit 64-bit "
+                        "nanoseconds (past the year 2262): is the column's unit right? (e.g. "
+                        "nanosecond stamps under a seconds header)")
+
     arr = np.asarray(raw)
     if arr.dtype.kind in "iu":
+        if arr.size and int(np.abs(arr.astype(np.float64)).max()) > limit:
+            raise overflow(float(np.abs(arr.astype(np.float64)).max()))
         return arr.astype(np.int64) * factor, np.ones(arr.shape[0], dtype=bool)
     if arr.dtype.kind == "O" or arr.dtype.kind in "US":
         ints = np.zeros(arr.shape[0], dtype=np.int64)
@@ -264,16 +277,22 @@ def time_to_ns(raw: NDArray[Any], unit: str, where: str) -> tuple[IntArray, NDAr
             if v is None:
                 continue
             if isinstance(v, int | np.integer):
+                if abs(int(v)) > limit:
+                    raise overflow(float(v))
                 ints[i], exact[i] = int(v), True
                 continue
             text = str(v).strip()
             if re.fullmatch(r"[+-]?\d+", text):
+                if abs(int(text)) > limit:
+                    raise overflow(float(text))
                 ints[i], exact[i] = int(text), True
             elif text:
                 with contextlib.suppress(ValueError):
                     vals[i] = float(text)
         out = np.where(exact, ints * factor, 0)
         fin = np.isfinite(vals) & ~exact
+        if fin.any() and float(np.abs(vals[fin]).max()) > limit:
+            raise overflow(float(np.abs(vals[fin]).max()))
         out[fin] = np.round(vals[fin] * factor).astype(np.int64)
         ok = exact | fin
         if not ok.any():
@@ -283,6 +302,8 @@ def time_to_ns(raw: NDArray[Any], unit: str, where: str) -> tuple[IntArray, NDAr
     ok = np.isfinite(f)
     if not ok.any():
         raise LogError(f"{where}: expected numeric times, got none")
+    if float(np.abs(f[ok]).max()) > limit:
+        raise overflow(float(np.abs(f[ok]).max()))
     out = np.zeros(f.shape[0], dtype=np.int64)
     out[ok] = np.round(f[ok] * factor).astype(np.int64)
     return out, ok
