@@ -83,6 +83,11 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path: Path, capsys) -> Non
     bad = tmp_path / "bad.yaml"
     bad.write_text("mass: -1\ninertia: [1, 1, 1]\nrotors: []\n")
     assert "bad.yaml" in fails("simulate", "hover", "-o", str(out), "--vehicle", str(bad))
+    # numbers that are not numbers, or a run longer than a day
+    for value in ("nan", "inf", "-1", "1e9"):
+        assert "--duration" in fails("simulate", "hover", "-o", str(out), "--duration", value)
+    assert "--load-mass: expected a finite number" in fails(
+        "simulate", "load", "-o", str(out), "--load-mass", "nan", "--duration", "1")
     assert not out.exists()
 
 

@@ -470,6 +470,10 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
 """Scenario name -> builder ``(vehicle, duration=None, **options) -> Scenario``."""
 
 
+MAX_DURATION = 86400.0
+"""Longest simulation :func:`build` accepts (s)."""
+
+
 def build(name: str, vehicle: Vehicle | None = None, duration: float | None = None,
           **options: Any) -> Scenario:
     """The scenario ``name`` with the given (or default) vehicle.
@@ -484,8 +488,13 @@ def build(name: str, vehicle: Vehicle | None = None, duration: float | None = No
     """
     if name not in SCENARIOS:
         raise ConfigError(f"scenario: expected one of {', '.join(SCENARIOS)}, got {name!r}")
-    if duration is not None and duration <= 0:
-        raise ConfigError(f"--duration: expected a positive time (s), got {duration}")
+    if duration is not None and not 0 < duration <= MAX_DURATION:
+        raise ConfigError(f"--duration: expected a time above 0 and at most {MAX_DURATION:g} s "
+                          f"(a day), got {duration}")
+    for key, value in options.items():
+        if isinstance(value, float | int) and not isinstance(value, bool) \
+                and not math.isfinite(value):
+            raise ConfigError(f"--{key.replace('_', '-')}: expected a finite number, got {value}")
     v = vehicle if vehicle is not None else default_vehicle(name)
     # every scenario flies motors whose model (8) reaches the torque the propellers need
     usable = stand_vehicle(v)
