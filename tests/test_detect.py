@@ -222,6 +222,8 @@ def test_config_errors() -> None:
         DetectorConfig(f_c=-1.0)
     with pytest.raises(ConfigError, match="Nyquist"):
         DetectorConfig(cutoff_hz=600.0, f_c=1.0, f_k=1.0).highpass_coefficients(DT)
+    with pytest.raises(ConfigError, match=r"landed_fraction: .*\(0, 1\], got 5"):
+        DetectorConfig(landed_fraction=5.0)
     with pytest.raises(ConfigError, match="explicit thresholds"):
         StreamingDetector(DetectorConfig(), DT)
     cfg = DetectorConfig.for_vehicle(load_vehicle(VEHICLES / "hummingbird.yaml"))

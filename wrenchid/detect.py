@@ -167,7 +167,11 @@ class DetectorConfig:
         if r > 1:
             raise ConfigError(f"detector release_ratio: expected a number in (0, 1], got {r}")
         _positive("min_separation", self.min_separation, "s", allow_zero=True)
-        _positive("landed_fraction", self.landed_fraction, "fraction of the weight")
+        lf = _positive("landed_fraction", self.landed_fraction, "fraction of the weight")
+        if lf > 1:
+            # the ground carries at most the weight: above it nothing would ever count as landed
+            raise ConfigError(f"detector landed_fraction: expected a fraction of the weight in "
+                              f"(0, 1], got {lf}")
         _positive("landed_min_time", self.landed_min_time, "s", allow_zero=True)
         _positive("landed_max_speed", self.landed_max_speed, "m/s")
         g = _positive("ground_onset_fraction", self.ground_onset_fraction,

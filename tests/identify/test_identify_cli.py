@@ -127,6 +127,8 @@ def test_output_may_not_overwrite_an_input(tmp_path: Path,
     (["--holdout", "1.5"], "--holdout"),
     (["--mode", "wind"], "--mode"),
     (["--loss", "l1"], "--loss"),
+    (["--compare-by", "("], "--compare-by"),
+    (["--cutoff", "1000"], "below 0.4 x the 500 Hz sample rate"),
 ])
 def test_bad_options(tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str],
                      needle: str) -> None:

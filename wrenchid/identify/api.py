@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -91,9 +92,14 @@ class IdentifyOptions:
             raise ConfigError(f"--loss: expected one of {', '.join(LOSSES)}, got {self.loss!r}")
         if not (0.0 <= self.holdout < 0.9) or not math.isfinite(self.holdout):
             raise ConfigError(f"--holdout: expected a fraction in [0, 0.9), got {self.holdout}")
-        if self.cutoff_hz is not None and not (self.cutoff_hz > 0):
+        if self.cutoff_hz is not None and not (0 < self.cutoff_hz < math.inf):
             raise ConfigError(f"--cutoff: expected a positive frequency (Hz), got "
                               f"{self.cutoff_hz}")
+        if self.compare_by:
+            try:
+                re.compile(self.compare_by)
+            except re.error as err:
+                raise ConfigError(f"--compare-by: not a regular expression ({err})") from None
         for name, value, allowed in (
             ("--rotor-inertia", self.rotor_inertia, ("auto", "on", "off")),
             ("--tare", self.tare, ("auto", "segments", "fit")),

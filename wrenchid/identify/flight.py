@@ -47,8 +47,8 @@ from wrenchid.identify.result import (
     scaled,
 )
 from wrenchid.identify.signals import (
+    chosen_cutoff,
     contiguous_holdout,
-    default_cutoff,
     derivative,
     dilate,
     fill_invalid,
@@ -144,7 +144,7 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
     rot = rotor_inputs(flight, vehicle, "flight identification", n_rotors=vehicle.n_rotors)
     n = len(flight)
     rate = flight.rate_hz
-    cutoff = o.cutoff_hz if o.cutoff_hz is not None else default_cutoff(rate, 10.0)
+    cutoff = chosen_cutoff(o.cutoff_hz, rate, 10.0, where)
     valid = flight.valid_all(["imu", "attitude", rot.stream])
     imu = np.asarray(flight.data["imu"], dtype=float)
     valid &= np.all(np.isfinite(imu), axis=1)

@@ -42,8 +42,8 @@ from wrenchid.identify.result import (
     scaled,
 )
 from wrenchid.identify.signals import (
+    chosen_cutoff,
     contiguous_holdout,
-    default_cutoff,
     derivative,
     dilate,
     fill_invalid,
@@ -197,7 +197,7 @@ def _prepare(flight: Flight, o: RotorStandOptions, index: int, sample0: int,
     rate = flight.rate_hz
     cutoff = None
     if timed:
-        cutoff = o.cutoff_hz if o.cutoff_hz is not None else default_cutoff(rate, 5.0)
+        cutoff = chosen_cutoff(o.cutoff_hz, rate, 5.0, where)
     ff.cutoff = cutoff
 
     def smooth(x: FloatArray) -> FloatArray:

@@ -41,6 +41,26 @@ def default_cutoff(rate_hz: float, preferred_hz: float) -> float:
     return float(min(preferred_hz, 0.2 * rate_hz))
 
 
+MAX_CUTOFF_FRACTION = 0.4
+"""Largest cut-off a user may ask for, as a fraction of the sample rate (below Nyquist, 0.5)."""
+
+
+def chosen_cutoff(requested: float | None, rate_hz: float, preferred_hz: float,
+                  where: str) -> float:
+    """The cut-off to use (Hz): the user's ``--cutoff`` when given, else
+    :func:`default_cutoff`. A requested cut-off at or above :data:`MAX_CUTOFF_FRACTION` of the
+    rate cannot low-pass anything: ConfigError naming the log ``where``."""
+    if requested is None:
+        return default_cutoff(rate_hz, preferred_hz)
+    if requested >= MAX_CUTOFF_FRACTION * rate_hz:
+        from wrenchid.errors import ConfigError
+
+        raise ConfigError(f"{where}: --cutoff {requested:g} Hz: expected a cut-off below "
+                          f"{MAX_CUTOFF_FRACTION:g} x the {rate_hz:.4g} Hz sample rate "
+                          f"({MAX_CUTOFF_FRACTION * rate_hz:.4g} Hz)")
+    return float(requested)
+
+
 def lowpass(x: FloatArray, rate_hz: float, cutoff_hz: float | None, order: int = 4) -> FloatArray:
     """Zero-phase Butterworth low-pass along axis 0 (forward-backward, no lag).
 

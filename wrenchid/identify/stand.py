@@ -47,8 +47,8 @@ from wrenchid.identify.result import (
 )
 from wrenchid.identify.signals import (
     at_native_samples,
+    chosen_cutoff,
     contiguous_holdout,
-    default_cutoff,
     derivative,
     dilate,
     fill_invalid,
@@ -232,7 +232,7 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: StandOptions, index: int,
     n = len(flight)
     rate = flight.rate_hz
     dt = flight.dt
-    cutoff = o.cutoff_hz if o.cutoff_hz is not None else default_cutoff(rate, 15.0)
+    cutoff = chosen_cutoff(o.cutoff_hz, rate, 15.0, where)
     streams = ["ft_wrench", rot.stream]
     cur_raw: FloatArray | None = None
     if flight.has("rotor_current"):
