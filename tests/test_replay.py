@@ -333,6 +333,8 @@ def test_bad_input_one_line_nothing_written(runs: dict[str, dict[str, Path]], tm
     _fails([*base, "--start", "100", "--end", "200"], capsys, out, "outside the log")
     _fails([*base, "--estimator", "magic"], capsys, out, "--estimator")
     _fails([*base, "--detector", "cutoff=600"], capsys, out, "Nyquist")
+    # the simulated IMU runs at 1 kHz: a 10 MHz grid would only interpolate it (GBs of output)
+    _fails([*base, "--rate", "1e7"], capsys, out, "--rate", "at most 4 x the IMU's 1000 Hz")
     bare = tmp_path / "bare.yaml"
     text = hover["vehicle"].read_text()
     veh = load_vehicle(hover["vehicle"])

@@ -254,6 +254,12 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
             series = streams[name]
             streams[name] = replace(series, t_ns=series.t_ns - round(lat * 1e9))
         rec = replace(rec, streams=streams)
+    if opts.rate_hz is not None:
+        imu_rate = rec.stream("imu").rate_hz
+        if 0 < imu_rate < math.inf and opts.rate_hz > MAX_UPSAMPLING * imu_rate:
+            raise ConfigError(
+                f"{path}: --rate {opts.rate_hz:g} Hz: expected at most {MAX_UPSAMPLING:g} x the "
+                f"IMU's {imu_rate:.4g} Hz; a finer grid only interpolates the same samples")
     flight = align(rec, rate_hz=opts.rate_hz, base="imu",
                    streams=[s for s in STREAMS if rec.has(s)],
                    start_s=opts.start_s, end_s=opts.end_s)
@@ -303,6 +309,9 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
 
 
 FloatArray = NDArray[np.float64]
+
+MAX_UPSAMPLING = 4.0
+"""Largest ``--rate`` as a multiple of the IMU's rate."""
 
 THRUST_WEIGHT_RANGE = (0.5, 2.0)
 """Median thrust over weight while the rotors carry the vehicle, outside which the vehicle
