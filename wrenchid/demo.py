@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -318,46 +319,54 @@ def run_demo(
             progress(f"{name}: {what}")
         return time.perf_counter()
 
-    # 1. stand
-    stand_log, stand_vehicle = inputs.logs["stand"]
-    t0 = step("identify (stand)", _rel(stand_log, base))
-    res_stand = identify([stand_log], load_vehicle(stand_vehicle))
-    d_stand = out / "identify_stand"
-    res_stand.write_report_data(d_stand)
-    res_stand.save(d_stand / "params.yaml")
-    steps.append(DemoStep("identify (stand)", _rel(stand_log, base), d_stand,
-                          time.perf_counter() - t0, _stand_lines(res_stand, stand_vehicle)))
+    # steps 1-4 write into a staging folder that replaces their old outputs only once every
+    # step has succeeded, so a failure never leaves old and new results mixed
+    stage = out.parent / f".{out.name or 'demo'}.partial-{os.getpid()}"
+    try:
+        # 1. stand
+        stand_log, stand_vehicle = inputs.logs["stand"]
+        t0 = step("identify (stand)", _rel(stand_log, base))
+        res_stand = identify([stand_log], load_vehicle(stand_vehicle))
+        d_stand = out / "identify_stand"
+        res_stand.write_report_data(stage / d_stand.name)
+        res_stand.save(stage / d_stand.name / "params.yaml")
+        steps.append(DemoStep("identify (stand)", _rel(stand_log, base), d_stand,
+                              time.perf_counter() - t0, _stand_lines(res_stand, stand_vehicle)))
 
-    # 2. flight, with the propulsion model of step 1
-    flight_log, flight_vehicle = inputs.logs["flight"]
-    t0 = step("identify (flight)", _rel(flight_log, base))
-    prior = load_vehicle(flight_vehicle)
-    stand_v = res_stand.vehicle
-    for g in prior.propulsion:
-        if g in stand_v.propulsion:
-            p = stand_v.propulsion[g]
-            prior = prior.with_propulsion(g, k_t=p.k_t, k_q=p.k_q, i_r=p.i_r)
-    res_flight = identify([flight_log], prior)
-    d_flight = out / "identify_flight"
-    res_flight.write_report_data(d_flight)
-    res_flight.save(d_flight / "params.yaml")
-    steps.append(DemoStep("identify (flight)", _rel(flight_log, base), d_flight,
-                          time.perf_counter() - t0, _flight_lines(res_flight, flight_vehicle)))
+        # 2. flight, with the propulsion model of step 1
+        flight_log, flight_vehicle = inputs.logs["flight"]
+        t0 = step("identify (flight)", _rel(flight_log, base))
+        prior = load_vehicle(flight_vehicle)
+        stand_v = res_stand.vehicle
+        for g in prior.propulsion:
+            if g in stand_v.propulsion:
+                p = stand_v.propulsion[g]
+                prior = prior.with_propulsion(g, k_t=p.k_t, k_q=p.k_q, i_r=p.i_r)
+        res_flight = identify([flight_log], prior)
+        d_flight = out / "identify_flight"
+        res_flight.write_report_data(stage / d_flight.name)
+        res_flight.save(stage / d_flight.name / "params.yaml")
+        steps.append(DemoStep("identify (flight)", _rel(flight_log, base), d_flight,
+                              time.perf_counter() - t0, _flight_lines(res_flight, flight_vehicle)))
 
-    # 3. replays
-    for role, dirname in (("collisions", "replay_multi_collision"), ("wind", "replay_wind")):
-        log, vfile = inputs.logs[role]
-        t0 = step("replay", _rel(log, base))
-        result = replay(log, load_vehicle(vfile), out / dirname)
-        steps.append(DemoStep("replay", _rel(log, base), out / dirname,
-                              time.perf_counter() - t0, _replay_lines(result)))
+        # 3. replays
+        for role, dirname in (("collisions", "replay_multi_collision"), ("wind", "replay_wind")):
+            log, vfile = inputs.logs[role]
+            t0 = step("replay", _rel(log, base))
+            result = replay(log, load_vehicle(vfile), stage / dirname)
+            steps.append(DemoStep("replay", _rel(log, base), out / dirname,
+                                  time.perf_counter() - t0, _replay_lines(result)))
 
-    # 4. ISS of the Appendix gains
-    t0 = step("iss", _rel(inputs.gains, base))
-    iss = check_iss(load_gains(inputs.gains), None, None, 0.5, None, sweeps=True)
-    write_iss(iss, out / "iss")
-    steps.append(DemoStep("iss", _rel(inputs.gains, base), out / "iss",
-                          time.perf_counter() - t0, _iss_lines(iss)))
+        # 4. ISS of the Appendix gains
+        t0 = step("iss", _rel(inputs.gains, base))
+        iss = check_iss(load_gains(inputs.gains), None, None, 0.5, None, sweeps=True)
+        write_iss(iss, stage / "iss")
+        steps.append(DemoStep("iss", _rel(inputs.gains, base), out / "iss",
+                              time.perf_counter() - t0, _iss_lines(iss)))
+
+        _publish(stage, out)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
     # 5. the report
     t0 = step("report", str(out / "report.html"))
@@ -369,6 +378,21 @@ def run_demo(
     steps.append(DemoStep("report", "the five results above", report,
                           time.perf_counter() - t0, [f"{size / 1e6:.2f} MB, self-contained"]))
     return DemoResult(report, steps, time.perf_counter() - t_all)
+
+
+def _publish(stage: Path, out: Path) -> None:
+    """Move every entry of ``stage`` into ``out``, replacing the entry of the same name."""
+    out.mkdir(parents=True, exist_ok=True)
+    for entry in sorted(stage.iterdir()):
+        target = out / entry.name
+        old = target.with_name(f".{target.name}.old-{os.getpid()}")
+        if target.exists():
+            target.rename(old)
+        entry.rename(target)
+        if old.is_dir():
+            shutil.rmtree(old)
+        elif old.exists():
+            old.unlink()
 
 
 def format_summary(result: DemoResult) -> str:

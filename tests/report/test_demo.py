@@ -77,3 +77,18 @@ def test_demo_runs_every_step_from_any_directory(
         assert headers[key][j] == g
         expected = _c_t(truth["propulsion"][g]["k_t"], truth["air_density"], dia)
         assert ct[j].number == pytest.approx(expected, rel=0.01)
+    # a second run that fails at its third step (a broken vehicle file of the wind flight)
+    # leaves the first run's results exactly as they were, and no staging folder behind
+    import shutil
+
+    before = {p: p.read_bytes() for p in (tmp_path / "out").rglob("*") if p.is_file()}
+    broken = tmp_path / "broken"
+    shutil.copytree(sim_datasets, broken)
+    wind_vehicle = broken / "wind-wall" / "vehicle.yaml"
+    wind_vehicle.write_text(wind_vehicle.read_text().replace("mass: ", "mass: -", 1))
+    capsys.readouterr()
+    assert main(["demo", "-o", "out", "--datasets", str(broken)]) == 2
+    assert "vehicle.yaml" in capsys.readouterr().err
+    after = {p: p.read_bytes() for p in (tmp_path / "out").rglob("*") if p.is_file()}
+    assert after == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken", "out"]
