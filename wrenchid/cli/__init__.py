@@ -72,10 +72,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         status = app(args=argv, prog_name="wrenchid", standalone_mode=False)
     except WrenchidError as err:
-        sys.stderr.write(f"wrenchid: error: {err}\n")
+        sys.stderr.write(f"wrenchid: error: {_one_line(str(err))}\n")
         return 2
     except OSError as err:  # the file system refused: a read-only or full disk, a bad path
-        sys.stderr.write(f"wrenchid: error: {_os_error(err)}\n")
+        sys.stderr.write(f"wrenchid: error: {_one_line(_os_error(err))}\n")
         return 2
     except typer.Exit as err:
         return int(err.exit_code or 0)
@@ -98,6 +98,13 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.write("wrenchid: interrupted\n")
         return status
     return 0
+
+
+def _one_line(text: str) -> str:
+    """A message on one line: a library or parser text that spans several (a YAML parser's
+    context, say) is joined with '; '."""
+    parts = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    return "; ".join(parts)
 
 
 def _os_error(err: OSError) -> str:

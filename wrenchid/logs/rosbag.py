@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from wrenchid.errors import LogError
@@ -611,10 +610,9 @@ def _rosbags_index(path: Path, bag: _Bag1, why: str) -> _Index | None:
 
 def _bag2_metadata(path: Path) -> dict[str, Any]:
     meta_path = path / "metadata.yaml"
-    try:
-        doc = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as err:
-        raise LogError(f"{meta_path}: cannot read the ROS 2 bag metadata ({err})") from None
+    from wrenchid.yamlfile import read_yaml
+
+    doc = read_yaml(meta_path, LogError, "the ROS 2 bag metadata")
     info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
     if not isinstance(info, dict):
         raise LogError(f"{meta_path}: expected a rosbag2_bagfile_information mapping, "
