@@ -11,6 +11,7 @@ bytes, a text file named .mcap, an MCAP named .bag, and an MCAP cut in half.
 from __future__ import annotations
 
 import csv
+import re
 import shutil
 import sys
 from dataclasses import dataclass
@@ -361,3 +362,14 @@ def test_a_log_without_a_vehicle_is_a_failure(fleet: Fleet, tmp_path: Path) -> N
     mapping.write_text(f'"**": {fleet.root / "vehicles" / "hb-01.yaml"}\n')
     again = run_batch([fleet.logs / "bad" / "empty.mcap"], mapping, tmp_path / "out")
     assert [(o.name, o.error) for o in again.replayed] == [("empty", "LogError")]
+
+
+@pytest.mark.parametrize(("address", "needle"), [
+    ("foo", "expected a scheduler address tcp://HOST:PORT"),
+    ("tcp://127.0.0.1:1", "cannot connect to the Dask scheduler"),  # nothing listens on port 1
+])
+def test_a_bad_scheduler_address_fails_fast(fleet: Fleet, tmp_path: Path, address: str,
+                                            needle: str) -> None:
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        run_batch([fleet.logs / "hb-02"], fleet.mapping, tmp_path / "d", scheduler=address)
+    assert not (tmp_path / "d").exists()

@@ -339,18 +339,49 @@ def _run_pool(tasks: Sequence[LogTask], jobs: int, function: Callable[[LogTask],
         shutil.rmtree(d, ignore_errors=True)
 
 
-def _connect(address: str) -> Any:
+def _check_scheduler(address: str) -> None:
+    """dask.distributed is installed and the scheduler address is reachable."""
     try:
-        from distributed import Client
+        import distributed  # noqa: F401
     except ImportError:
         raise ConfigError(
             f"--scheduler {address}: running on a Dask cluster needs dask.distributed, which "
             'is not installed; install it with: pip install "wrenchid[dask]"') from None
+    _reachable(address)
+
+
+def _connect(address: str) -> Any:
+    _check_scheduler(address)
+    from distributed import Client
+
     try:
         return Client(address, timeout="10s", set_as_default=False)  # type: ignore[no-untyped-call]
     except (OSError, TimeoutError, ValueError) as err:
         raise ConfigError(f"--scheduler {address}: cannot connect to the Dask scheduler "
                           f"({_one_line(err)})") from None
+
+
+def _reachable(address: str) -> None:
+    """Check a ``tcp://HOST:PORT`` (or ``HOST:PORT``) scheduler address and that something
+    listens there, in a few seconds and before a Dask client exists (a client that fails to
+    connect retries until its timeout, then complains again when it is collected). Other
+    schemes (``tls://``, ``inproc://``...) are left to Dask."""
+    import re
+    import socket
+
+    m = re.fullmatch(r"(?:tcp://)?\[?([^\[\]/]+?)\]?:(\d{1,5})/?", address.strip())
+    if m is None:
+        if "://" in address and not address.startswith("tcp://"):
+            return
+        raise ConfigError(f"--scheduler {address}: expected a scheduler address "
+                          "tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786)")
+    host, port = m.group(1), int(m.group(2))
+    try:
+        with socket.create_connection((host, port), timeout=5.0):
+            pass
+    except OSError as err:
+        raise ConfigError(f"--scheduler {address}: cannot connect to the Dask scheduler "
+                          f"({err.strerror or err})") from None
 
 
 def _run_dask(tasks: Sequence[LogTask], client: Any,
@@ -673,6 +704,8 @@ def run_batch(
         raise ConfigError(f"-o {out}: expected a directory, got an existing file")
     if jobs is not None and jobs < 1:
         raise ConfigError(f"--jobs: expected a positive number of workers, got {jobs}")
+    if scheduler is not None:
+        _check_scheduler(scheduler)  # before anything is written
     vmap = load_vehicle_map(vehicle)
     paths = expand_logs(logs, include, skip=[out])
     names = output_names(paths)
