@@ -445,3 +445,36 @@ def test_a_wrong_imu_frame_is_warned(runs: dict[str, dict[str, Path]]) -> None:
     assert len(msg) == 1 and "IMU frame" in msg[0]
     weight = res.vehicle.mass * 9.80665
     assert float(np.linalg.norm(res.bias.mean[:3])) == pytest.approx(2 * weight, rel=0.1)
+
+
+def _speed_flight(name: str, unit: str, values: np.ndarray) -> Any:
+    from wrenchid.align import Flight
+    from wrenchid.recording import Source
+
+    n = values.shape[0]
+    return Flight(t=np.arange(n) * 0.01, t0_ns=0, rate_hz=100.0, data={name: values},
+                  valid={name: np.ones(n, dtype=bool)}, columns={name: ("w0", "w1")},
+                  sources={name: Source("/esc", "x", unit=unit)})
+
+
+@pytest.mark.parametrize(("name", "unit", "scale"), [
+    ("rotor_speed", "rpm", 1.0),  # measured RPM is converted to rad/s by the readers
+    ("rotor_speed", "rad/s", 1.0),
+    ("actuator_command", "rpm", 60.0 / (2.0 * np.pi)),  # commanded RPM stays in RPM
+])
+def test_rotor_speed_glitch_limits_are_in_the_data_units(name: str, unit: str,
+                                                         scale: float) -> None:
+    """With speed_max = 800 rad/s the limit is 1200 rad/s in the data's own unit: 1100 rad/s
+    is kept and 1300 rad/s replaced, whichever unit the log used."""
+    from wrenchid.replay import _repair_rotor_speeds
+
+    veh = load_vehicle(Path(__file__).resolve().parents[1] / "datasets" / "vehicles" /
+                       "hummingbird.yaml")
+    veh = dataclasses.replace(veh, propulsion={
+        g: dataclasses.replace(p, speed_max=800.0) for g, p in veh.propulsion.items()})
+    w = np.full((50, 2), 500.0)
+    w[10, 0], w[20, 1] = 1100.0, 1300.0
+    fixed, notes = _repair_rotor_speeds(_speed_flight(name, unit, w * scale), veh)
+    out = fixed.data[name] / scale
+    assert out[10, 0] == pytest.approx(1100.0) and out[20, 1] == pytest.approx(500.0)
+    assert len(notes) == 1 and ("1200 rad/s" in notes[0] or "11459 rpm" in notes[0])

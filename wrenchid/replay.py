@@ -371,16 +371,19 @@ def _repair_rotor_speeds(flight: Flight, vehicle: Vehicle) -> tuple[Flight, list
                            and flight.sources[name].unit not in ("rad/s", "rpm")):
             continue
         spinning = arr[np.isfinite(arr) & (arr > 0)]
+        # readers convert measured speeds to rad/s; commanded speeds logged in RPM stay in RPM
+        rpm = name == "actuator_command" and flight.sources[name].unit == "rpm"
+        unit = "rpm" if rpm else "rad/s"
         if all(m is not None for m in maxima) and maxima:
-            limit = 1.5 * max(float(m) for m in maxima if m is not None)
-            why = f"1.5 x speed_max of the vehicle file, {limit:.0f}"
+            limit = 1.5 * max(float(m) for m in maxima if m is not None)  # rad/s
+            if unit == "rpm":
+                limit *= 60.0 / (2.0 * math.pi)
+            why = f"1.5 x speed_max of the vehicle file, {limit:.0f} {unit}"
         elif spinning.size:
-            limit = 5.0 * float(np.median(spinning))
-            why = f"5 x the median rotor speed, {limit:.0f}"
+            limit = 5.0 * float(np.median(spinning))  # in the stream's own unit
+            why = f"5 x the median rotor speed, {limit:.0f} {unit}"
         else:
             continue
-        if flight.sources[name].unit == "rpm":
-            limit *= 60.0 / (2.0 * math.pi)
         bad = ~np.isfinite(arr) | (arr > limit)
         rows = np.flatnonzero(bad.any(axis=1))
         if rows.size == 0:

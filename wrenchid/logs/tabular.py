@@ -329,7 +329,8 @@ def check_rotor_speed(series: Series, issues: list[Issue]) -> None:
                 "other", series.name,
                 f"{series.name} ({series.source.topic}): {bad.size} samples of {col} exceed "
                 f"{ROTOR_SPEED_OUTLIER_FACTOR:g}x its median {med:.4g} rad/s (largest "
-                f"{float(x[bad].max()):.4g} rad/s at sample {int(bad[0])}), implausible; kept",
+                f"{float(x[bad].max()):.4g} rad/s at sample {int(bad[0])}): implausible, kept in "
+                "the recording (replay and identify screen them out)",
             ))
 
 
@@ -928,7 +929,8 @@ def _report_negative(b: _Build, s: Series, header: str) -> None:
         unit = "N" if s.name == "thrust" else "N·m"
         b.issues.append(Issue("other", s.name,
                               f"{s.name} ({header}): logged negative (largest magnitude "
-                              f"{x[k]:.4g} {unit}); kept as logged"))
+                              f"{x[k]:.4g} {unit}); the recording keeps the stand's sign "
+                              "(identify flips it)"))
 
 
 def _stand_speed(b: _Build, table: Table, t_ns: IntArray, t_ok: NDArray[np.bool_],
