@@ -331,6 +331,7 @@ def test_bad_input_one_line_nothing_written(runs: dict[str, dict[str, Path]], tm
     _fails([*base, "--k-force", "0"], capsys, out, "--k-force", "positive")
     _fails([*base, "--k-torque", "-3"], capsys, out, "--k-torque")
     _fails([*base, "--start", "100", "--end", "200"], capsys, out, "outside the log")
+    _fails([*base, "--start", "100"], capsys, out, "the window from 100 s on lies outside")
     _fails([*base, "--estimator", "magic"], capsys, out, "--estimator")
     _fails([*base, "--detector", "cutoff=600"], capsys, out, "Nyquist")
     # the simulated IMU runs at 1 kHz: a 10 MHz grid would only interpolate it (GBs of output)

@@ -161,7 +161,7 @@ class Flight:
         keep = (self.t >= lo) & (self.t <= hi)
         if not keep.any():
             raise ConfigError(
-                f"{self.path or 'log'}: --start/--end: the window [{start_s}, {end_s}] s lies "
+                f"{self.path or 'log'}: --start/--end: {_window(start_s, end_s)} lies "
                 f"outside the log, which covers {self.t[0]:.3f} to {self.t[-1]:.3f} s"
             )
         return replace(
@@ -271,7 +271,7 @@ def align(
         whi = hi if end_s is None else min(hi, end_s)
         if (end_s is not None and start_s is not None and end_s <= start_s) or whi <= wlo:
             raise ConfigError(
-                f"{recording.path}: --start/--end: the window [{start_s}, {end_s}] s lies outside "
+                f"{recording.path}: --start/--end: {_window(start_s, end_s)} lies outside "
                 f"the log's {base} stream, which covers {lo:.3f} to {hi:.3f} s"
             )
         lo, hi = wlo, whi
@@ -313,3 +313,12 @@ def align(
         path=recording.path,
         metadata=recording.metadata,
     )
+
+
+def _window(start_s: float | None, end_s: float | None) -> str:
+    """The requested time window in words, for messages."""
+    if start_s is None:
+        return f"the window up to {end_s:g} s"
+    if end_s is None:
+        return f"the window from {start_s:g} s on"
+    return f"the window {start_s:g} to {end_s:g} s"
