@@ -309,12 +309,17 @@ def control_wrench_from_flight(
             tau = np.asarray(flight.data["wrench_command"], dtype=float)
             return ControlWrench(tau, "wrench_command", ("wrench_command",), tuple(notes))
         have = ", ".join(sorted(flight.data)) or "none"
+        normalised = ""
+        if flight.has("actuator_command"):
+            normalised = (f"; its actuator_command ({flight.sources['actuator_command'].topic})"
+                          " holds normalised commands, not rotor speeds, so it cannot give the "
+                          "thrust")
         raise StreamMissing(
             f"{where}: the control wrench needs measured rotor speeds (stream rotor_speed: ESC "
             "telemetry or actuator_msgs/Actuators, in rad/s, RPM or eRPM with pole_pairs), or "
             "commanded rotor speeds in rad/s (actuator_command), or a commanded control wrench "
-            f"(wrench_command); the log provides none of them (streams present: {have}); name a "
-            "topic with --topic rotor_speed=TOPIC[:field]"
+            f"(wrench_command); the log provides none of them (streams present: {have})"
+            f"{normalised}; name a topic with --topic rotor_speed=TOPIC[:field]"
         )
     speeds = np.asarray(flight.data[speed_name], dtype=float)
     if flight.sources[speed_name].unit == "rpm" and speed_name == "actuator_command":

@@ -453,3 +453,18 @@ def test_magic_bytes_decide_over_a_text_suffix(shared_data: Path, tmp_path: Path
     copy = tmp_path / "sample.csv"
     copy.write_bytes(_sample(shared_data).read_bytes())
     assert detect_format(copy) == "ulog"
+
+
+@pytest.mark.shared_data
+def test_replay_names_normalised_commands_as_the_reason(shared_data: Path, tmp_path: Path) -> None:
+    """sample.ulg logs only normalised actuator outputs: replay says that is why it has no
+    thrust, instead of only listing the streams it found."""
+    from wrenchid.errors import StreamMissing
+    from wrenchid.replay import run_replay
+    from wrenchid.vehicle import load_vehicle
+
+    hb = load_vehicle(Path(__file__).resolve().parents[2] / "datasets" / "vehicles" /
+                      "hummingbird.yaml")
+    with pytest.raises(StreamMissing, match=r"actuator_command \(actuator_outputs\) holds "
+                                            r"normalised commands, not rotor speeds"):
+        run_replay(_sample(shared_data), hb)
