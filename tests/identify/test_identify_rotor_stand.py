@@ -181,3 +181,20 @@ def test_every_file_failing_names_the_reasons(shared_data: Path) -> None:
     with pytest.raises(DataError, match=r"every one of the 2 files .*214454\.csv: .*rotor "
                                         r"turning.*214916\.csv"):
         identify(files, _emax(), IdentifyOptions())
+
+
+def test_a_file_given_twice_is_refused_and_an_unmatched_compare_by_is_said(
+        tmp_path: Path) -> None:
+    from wrenchid.errors import ConfigError
+
+    files = []
+    for i, kt in enumerate((9.2e-6, 9.3e-6)):
+        csv = tmp_path / f"run{i}.csv"
+        write_ramp_csv(csv, np.random.default_rng(10 + i), kt, kt / 70, 4e-5, 0.017, 6e-4)
+        files.append(csv)
+    with pytest.raises(ConfigError, match=r"run0\.csv is given twice"):
+        identify([files[0], files[1], tmp_path / "." / "run0.csv"], one_rotor(0.254),
+                 IdentifyOptions())
+    res = identify(files, one_rotor(0.254), IdentifyOptions(compare_by=r"^zzz"))
+    assert any("--compare-by '^zzz' matches none of the 2 file names" in w
+               for w in res.warnings)

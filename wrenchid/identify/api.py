@@ -341,5 +341,12 @@ def identify(
     base = ReadOptions.build(vehicle, o.topics, frame=o.frame, strict=o.strict)
     # a single-rotor stand has one speed column whatever the vehicle has
     read = replace(base, n_rotors=None)
+    seen: dict[Path, str | Path] = {}
+    for p in logs:
+        key = Path(p).resolve()
+        if key in seen:
+            # the same samples twice would halve every standard error
+            raise ConfigError(f"identify: {p} is given twice (also as {seen[key]})")
+        seen[key] = p
     recs = [open_log(p, read) for p in logs]
     return identify_recordings(recs, vehicle, o)

@@ -371,6 +371,11 @@ def identify_rotor_stand(
         sample0 += len(fl) + 10_000
     # outliers: fit quality and distance from the peers
     pattern_keys = {ff.index: _peer_key(_stem(ff.flight), pattern) for ff in files}
+    if pattern is not None and multi and all(k.startswith("(no match)")
+                                             for k in pattern_keys.values()):
+        warnings.append(f"rotor-stand: --compare-by {o.compare_by!r} matches none of the "
+                        f"{len(files)} file names, so no file has peers and the outlier test "
+                        "against peers is not run")
     logk: dict[int, float] = {}
     for ff in files:
         if "thrust" in ff.fits and ff.fits["thrust"][0].theta[0] > 0:
