@@ -208,3 +208,10 @@ def test_exponent_numbers_without_a_point_are_numbers(tmp_path: Path) -> None:
                  encoding="utf-8")
     v = load_vehicle(p)
     assert v.mass == 0.55 and v.propulsion["main"].k_t == pytest.approx(5.3e-6, rel=1e-12)
+
+
+def test_a_vehicle_file_that_is_not_a_mapping(tmp_path: Path) -> None:
+    p = tmp_path / "list.yaml"
+    p.write_text("- a\n- b\n", encoding="utf-8")
+    with pytest.raises(VehicleError, match=r"list\.yaml: the top level: expected a mapping"):
+        load_vehicle(p)

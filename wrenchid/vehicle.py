@@ -468,7 +468,10 @@ class _Reader:
 
     def fail(self, path: str, expected: str, got: object) -> VehicleError:
         shown = "nothing" if got is _MISSING else repr(got)
-        return VehicleError(f"{self.source}: {path}: expected {expected}, got {shown}")
+        if len(shown) > 80:
+            shown = shown[:77] + "..."
+        where = f"{path}: " if path else "the top level: "
+        return VehicleError(f"{self.source}: {where}expected {expected}, got {shown}")
 
     def number(
         self,
