@@ -95,3 +95,14 @@ def test_ctrl_c_exits_130_and_writes_nothing(tmp_path: Path) -> None:
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="needs named pipes")
+def test_a_pipe_is_refused_instead_of_blocking(tmp_path: Path) -> None:
+    import os
+
+    fifo = tmp_path / "log.mcap"
+    os.mkfifo(fifo)
+    r = subprocess.run([sys.executable, "-m", "wrenchid", "inspect", str(fifo)],
+                       capture_output=True, text=True, check=False, timeout=60)
+    _one_line_error(r, "log.mcap", "not a regular file")

@@ -59,6 +59,10 @@ def detect_format(path: str | Path) -> str:
         )
     if not p.exists():
         raise LogError(f"{p}: no such file or directory")
+    if not p.is_file():
+        # a FIFO or device would block or stream forever
+        raise LogError(f"{p}: not a regular file or directory (a pipe or device?); save the log "
+                       "to a file first")
     try:
         with p.open("rb") as fh:
             head = fh.read(64)
