@@ -656,3 +656,17 @@ def test_a_damaged_message_index_does_not_lose_its_chunk(tmp_path):
     assert [i.kind for i in rec.issues] == ["corrupt"]
     assert f"chunk at byte {ci.chunk_start_offset}: message index unreadable" in \
         rec.issues[0].message
+
+
+def test_a_file_cut_inside_its_footer_is_reported(tmp_path):
+    """The data section is whole, only the last bytes are missing: every message is read (by
+    scanning) and the missing footer is said once."""
+    *_, topics = flight(300)
+    whole = write_ros2(tmp_path / "whole.mcap", topics, chunk_size=8000)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(whole.read_bytes()[:-10])
+    ref, rec = open_log(whole), open_log(cut)
+    assert {t.topic: t.count for t in rec.topics} == {t.topic: t.count for t in ref.topics}
+    assert [i.kind for i in rec.issues] == ["truncated"]
+    assert "does not end with an MCAP footer" in rec.issues[0].message
+    assert not ref.issues

@@ -329,6 +329,8 @@ class _Reader:
         self.c = contents
         self.plans: dict[int, TopicPlan | None] = {}
         self.loose: dict[int, list[tuple[int, bytes]]] = {}
+        self.summary_problem: tuple[str, str] | None = None  # (issue kind, what)
+        self.truncation_noted = False
 
     # -- schemas and channels ------------------------------------------------------------------
 
@@ -384,6 +386,8 @@ class _Reader:
             return None
         tail = self.read_at(self.size - len(MAGIC) - _FOOTER_SIZE, _FOOTER_SIZE + len(MAGIC))
         if tail[-len(MAGIC):] != MAGIC or tail[0] != OP_FOOTER:
+            self.summary_problem = ("truncated", "the file does not end with an MCAP footer "
+                                    "(cut short, or still being written)")
             return None
         summary_start = _U64.unpack_from(tail, 9)[0]
         if summary_start == 0 or summary_start >= self.size:
@@ -395,6 +399,7 @@ class _Reader:
         while pos + 9 <= len(body):
             op, length = _REC.unpack_from(body, pos)
             if pos + 9 + length > len(body):
+                self.summary_problem = ("corrupt", "the summary section is damaged")
                 return None
             content = memoryview(body)[pos + 9:pos + 9 + length]
             try:
@@ -407,6 +412,7 @@ class _Reader:
                 elif op == OP_STATISTICS:
                     counts = _statistics(content)
             except _Corrupt:
+                self.summary_problem = ("corrupt", "the summary section is damaged")
                 return None
             pos += 9 + length
         if not chunks:
@@ -802,7 +808,18 @@ class _Reader:
             self.c.profile = c.string()
             self.c.library = c.string()
 
+    def note_summary(self) -> None:
+        """Report a missing or damaged summary after the data section was read without it."""
+        assert self.summary_problem is not None
+        kind, what = self.summary_problem
+        msg = f"{self.path}: {what}; the messages were read by scanning the data section"
+        if self.asm.options.strict:
+            raise LogError(msg + " (strict mode)")
+        self.asm.issue(kind, "", msg)
+        log.warning(msg)
+
     def _truncated(self, pos: int, op: int | None) -> None:
+        self.truncation_noted = True
         what = f"inside a {_NAMES.get(op, 'record')} record at byte {pos}" if op is not None \
             else f"at byte {pos}, before the summary and footer"
         msg = (f"{self.path}: the file is truncated: it ends {what} (file size {self.size}); "
@@ -866,6 +883,8 @@ def read_into(path: Path, asm: RosAssembler, scan: bool = False) -> McapContents
                 r.indexed(chunks)
             else:
                 r.linear()
+                if r.summary_problem is not None and not r.truncation_noted:
+                    r.note_summary()
             r.flush_loose()
         except OSError as err:
             raise LogError(f"{path}: cannot read ({err.strerror or err})") from None
