@@ -373,3 +373,13 @@ def test_a_bad_scheduler_address_fails_fast(fleet: Fleet, tmp_path: Path, addres
     with pytest.raises(ConfigError, match=re.escape(needle)):
         run_batch([fleet.logs / "hb-02"], fleet.mapping, tmp_path / "d", scheduler=address)
     assert not (tmp_path / "d").exists()
+
+
+def test_logs_no_mapping_entry_matches_are_said(fleet: Fleet, tmp_path: Path) -> None:
+    mapping = fleet.root / "only-hb-02.yaml"
+    mapping.write_text('"logs/hb-02": vehicles/hb-02.yaml\n')
+    res = run_batch([fleet.logs], mapping, tmp_path / "b", jobs=1)
+    failures = pd.read_csv(tmp_path / "b" / "failures.csv")
+    n = int(failures["message"].str.contains("no entry matches this log").sum())
+    msg = [w for w in res.warnings if "match no entry of the vehicle mapping" in w]
+    assert len(msg) == 1 and n > 0 and msg[0].startswith(f"{n} log(s)")
