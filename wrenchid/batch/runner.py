@@ -758,10 +758,10 @@ def run_batch(
         for p in no_vehicle:
             entries[str(p.log)] = _unmapped(p, vmap.describe())
         if no_vehicle:
-            names = ", ".join(p.name for p in no_vehicle[:5])
+            unmatched = ", ".join(p.name for p in no_vehicle[:5])
             more = f" and {len(no_vehicle) - 5} more" if len(no_vehicle) > 5 else ""
             warnings.append(f"{len(no_vehicle)} log(s) match no entry of the vehicle mapping "
-                            f"and were not replayed ({names}{more}; see failures.csv)")
+                            f"and were not replayed ({unmatched}{more}; see failures.csv)")
 
         # logs recorded by earlier runs but not named now keep their record and folder
         in_batch = {str(p.log) for p in plans}
