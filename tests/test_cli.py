@@ -106,3 +106,16 @@ def test_a_pipe_is_refused_instead_of_blocking(tmp_path: Path) -> None:
     r = subprocess.run([sys.executable, "-m", "wrenchid", "inspect", str(fifo)],
                        capture_output=True, text=True, check=False, timeout=60)
     _one_line_error(r, "log.mcap", "not a regular file")
+
+
+def test_a_misspelt_stream_override_is_said() -> None:
+    """`--topic imuu=/imu` is a legal raw stream, but almost surely meant `imu`."""
+    from wrenchid.logs import open_log
+    from wrenchid.recording import ReadOptions, parse_topic_overrides
+
+    log = Path(__file__).resolve().parents[1] / "datasets" / "wind_wall" / "log.mcap"
+    rec = open_log(log, ReadOptions(topics=parse_topic_overrides(["imuu=/imu"])))
+    msgs = [i.message for i in rec.issues if "did you mean 'imu'" in i.message]
+    assert len(msgs) == 1 and "'imuu'" in msgs[0]
+    ok = open_log(log, ReadOptions(topics=parse_topic_overrides(["imu2=/imu"])))
+    assert not [i for i in ok.issues if "did you mean" in i.message]  # a second IMU, not a slip

@@ -8,11 +8,12 @@ format is one module and one registry line.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from wrenchid.errors import LogError
-from wrenchid.recording import ReadOptions, Recording
+from wrenchid.recording import CANONICAL_STREAMS, Issue, ReadOptions, Recording
 
 __all__ = ["FORMATS", "detect_format", "open_log"]
 
@@ -128,4 +129,28 @@ def open_log(path: str | Path, options: ReadOptions | None = None) -> Recording:
     fmt = detect_format(p)
     if fmt == "bag2" and p.is_file():
         p = p.parent
-    return _reader(fmt)(p, options or ReadOptions())
+    opts = options or ReadOptions()
+    rec = _reader(fmt)(p, opts)
+    typos = _likely_typos(opts.topics)
+    if typos:
+        from dataclasses import replace
+
+        rec = replace(rec, issues=(*rec.issues, *typos))
+    return rec
+
+
+def _likely_typos(topics: Mapping[str, object]) -> list[Issue]:
+    """An override for a stream wrenchid does not use whose name is one slip from one it does
+    (``imuu``): it is read as a raw stream, as asked, and the user is told."""
+    import difflib
+
+    out = []
+    for name in topics:
+        if name in CANONICAL_STREAMS:
+            continue
+        close = difflib.get_close_matches(name, CANONICAL_STREAMS, n=1, cutoff=0.85)
+        if close and not re.fullmatch(rf"{re.escape(close[0])}_?\d+", name):
+            out.append(Issue("other", name, f"stream override {name!r} (--topic or the vehicle "
+                             "file's topics:) is not a stream wrenchid uses, so it is read as a "
+                             f"raw stream; did you mean {close[0]!r}?"))
+    return out
