@@ -105,3 +105,16 @@ def test_recording_stream_errors_name_candidates() -> None:
         rec.stream("imu")
     with pytest.raises(StreamMissing, match=r"stream attitude not found; topics present: /a"):
         rec.stream("attitude")
+
+
+def test_topic_spec_with_a_listed_index() -> None:
+    """``esc[0,1,2,3].esc_rpm``, as inspect prints a source it chose, parses back to itself and
+    expands to one path per element."""
+    from wrenchid.recording import TopicSpec
+
+    spec = TopicSpec.parse("esc_status:esc[0,1,2,3].esc_rpm")
+    assert spec.field == ("esc", (0, 1, 2, 3), "esc_rpm") and spec.has_list
+    assert spec.field_text == "esc[0,1,2,3].esc_rpm"
+    assert spec.expanded() == [f"esc[{i}].esc_rpm" for i in range(4)]
+    one = TopicSpec.parse("esc_status:esc[2].esc_rpm")
+    assert one.field == ("esc", 2, "esc_rpm") and not one.has_list

@@ -224,17 +224,21 @@ class Issue:
 class TopicSpec:
     """A parsed ``TOPIC[:field.path[index]]`` stream override.
 
+    An index may list several elements, ``esc[0,1,2,3].esc_rpm``: one column per element (PX4
+    ULog fields, as ``wrenchid inspect`` shows the sources it chose).
+
     Attributes:
         topic: topic or message name.
-        field: field path parts (names and integer indices), empty for the whole message.
+        field: field path parts (names, integer indices, and tuples of indices for a list),
+            empty for the whole message.
         text: the original text, for messages.
     """
 
     topic: str
-    field: tuple[str | int, ...] = ()
+    field: tuple[str | int | tuple[int, ...], ...] = ()
     text: str = ""
 
-    _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
+    _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+(?:,\d+)*\])*)")
 
     @classmethod
     def parse(cls, text: str, where: str = "--topic") -> TopicSpec:
@@ -245,7 +249,7 @@ class TopicSpec:
         topic, sep, path = s.partition(":")
         if not topic:
             raise ConfigError(f"{where}: expected a topic before ':', got {text!r}")
-        parts: list[str | int] = []
+        parts: list[str | int | tuple[int, ...]] = []
         if sep:
             if not path:
                 raise ConfigError(f"{where}: expected a field path after ':', got {text!r}")
@@ -253,10 +257,13 @@ class TopicSpec:
                 m = cls._PART.fullmatch(piece)
                 if m is None:
                     raise ConfigError(
-                        f"{where}: expected a field path like a.b[2].c, got {path!r} in {text!r}"
+                        f"{where}: expected a field path like a.b[2].c or a[0,1].c, got "
+                        f"{path!r} in {text!r}"
                     )
                 parts.append(m.group(1))
-                parts.extend(int(x) for x in re.findall(r"\[(\d+)\]", m.group(2)))
+                for group in re.findall(r"\[([\d,]+)\]", m.group(2)):
+                    idx = tuple(int(x) for x in group.split(","))
+                    parts.append(idx[0] if len(idx) == 1 else idx)
         return cls(topic=topic, field=tuple(parts), text=s)
 
     @property
@@ -266,8 +273,28 @@ class TopicSpec:
             return None
         out = ""
         for p in self.field:
-            out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else p)
+            if isinstance(p, tuple):
+                out += "[" + ",".join(map(str, p)) + "]"
+            else:
+                out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else p)
         return out
+
+    @property
+    def has_list(self) -> bool:
+        """Whether an index lists several elements."""
+        return any(isinstance(p, tuple) for p in self.field)
+
+    def expanded(self) -> list[str]:
+        """The concrete field paths of a listed index, in order (``esc[0].esc_rpm``, ...)."""
+        paths = [""]
+        for p in self.field:
+            if isinstance(p, tuple):
+                paths = [f"{q}[{i}]" for q in paths for i in p]
+            elif isinstance(p, int):
+                paths = [f"{q}[{p}]" for q in paths]
+            else:
+                paths = [f"{q}.{p}" if q else p for q in paths]
+        return paths
 
 
 def parse_topic_overrides(items: Iterable[str], where: str = "--topic") -> dict[str, TopicSpec]:

@@ -443,6 +443,8 @@ def test_override_errors_name_the_topic_and_the_fields(tmp_path):
         open_log(path, ReadOptions.build(topic_args=["rotor_speed=/motor_speed:velocityy"]))
     with pytest.raises(LogError, match="does not give the position stream by itself"):
         open_log(path, ReadOptions.build(topic_args=["position=/motor_speed"]))
+    with pytest.raises(LogError, match=r"listing several elements .* PX4 ULog fields only"):
+        open_log(path, ReadOptions.build(topic_args=["rotor_speed=/motor_speed:velocity[0,1]"]))
 
 
 # --------------------------------------------------------------------------------------------

@@ -468,3 +468,21 @@ def test_replay_names_normalised_commands_as_the_reason(shared_data: Path, tmp_p
     with pytest.raises(StreamMissing, match=r"actuator_command \(actuator_outputs\) holds "
                                             r"normalised commands, not rotor speeds"):
         run_replay(_sample(shared_data), hb)
+
+
+@pytest.mark.shared_data
+def test_the_source_inspect_shows_can_be_typed_back(shared_data: Path) -> None:
+    """sample_px4_events.ulg: its ESC speeds come from esc_status:esc[0,1,2,3].esc_rpm; naming
+    that source with --topic gives the very same stream."""
+    from wrenchid.recording import parse_topic_overrides
+
+    path = shared_data / "pyulog" / "test" / "sample_px4_events.ulg"
+    auto = read(path, ReadOptions()).streams["rotor_speed"]
+    assert auto.source.field == "esc[0,1,2,3].esc_rpm"
+    named = read(path, ReadOptions(topics=parse_topic_overrides(
+        [f"rotor_speed=esc_status:{auto.source.field}"]))).streams["rotor_speed"]
+    np.testing.assert_array_equal(named.t_ns, auto.t_ns)
+    np.testing.assert_array_equal(named.values, auto.values)
+    with pytest.raises(LogError, match=r"no field 'esc\[9\]\.esc_rpm'"):
+        read(path, ReadOptions(topics=parse_topic_overrides(
+            ["rotor_speed=esc_status:esc[0,1,2,9].esc_rpm"])))

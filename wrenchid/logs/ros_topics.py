@@ -244,7 +244,12 @@ class TopicPlan:
                         self._queue_override(_override(r), spec, label)
                     continue
             else:
-                rule = field_rule(stream, spec.field, self._resolve(spec.field, label), canonical)
+                path = tuple(p for p in spec.field if not isinstance(p, tuple))
+                if len(path) != len(spec.field):
+                    raise LogError(f"{label}: an index listing several elements ([0,1,...]) is "
+                                   "read in PX4 ULog fields only; in ROS messages name an array "
+                                   "field to get all its elements, or one element [i]")
+                rule = field_rule(stream, path, self._resolve(path, label), canonical)
             self._queue_override(rule, spec, label)
 
     def _queue_override(self, rule: StreamRule, spec: TopicSpec, label: str) -> None:

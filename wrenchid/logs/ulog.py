@@ -509,6 +509,13 @@ def _field_values(log: _Log, d: Any, topic: str, spec: TopicSpec, stream: str
     """The columns a ``TOPIC:field`` names: one scalar field, or all elements of an array."""
     path = spec.field_text or ""
     fields = _fields(d)
+    if spec.has_list:
+        paths = spec.expanded()
+        missing = [q for q in paths if q not in d.data]
+        if missing:
+            raise LogError(f"{log.path}: --topic {stream}={topic}:{path}: {topic} has no field "
+                           f"{missing[0]!r}; fields: {_field_summary(d)}")
+        return _cols(d, paths), tuple(paths)
     if path in d.data:
         return _cols(d, [path]), (path,)
     elems = [k for k in fields if re.fullmatch(re.escape(path) + r"\[\d+\]", k)]
