@@ -501,3 +501,14 @@ def test_times_that_overflow_nanoseconds_are_refused(tmp_path: Path, header: str
     with pytest.raises(LogError, match=rf"w\.csv: column '{re.escape(header)}'.*do not fit "
                                        r"64-bit nanoseconds.*unit"):
         read(p, ReadOptions())
+
+
+def test_a_text_cell_in_a_numeric_column_is_named(tmp_path: Path) -> None:
+    p = tmp_path / "txt.csv"
+    p.write_text("t_us,imu.accel_x,imu.accel_y,imu.accel_z,imu.gyro_x,imu.gyro_y,imu.gyro_z\n"
+                 "1000,0,0,-9.81,0,0,0\n2000,abc,0,-9.81,0,0,0\n3000,0,0,-9.81,0,0,0\n")
+    rec = read(p, ReadOptions())
+    msgs = [i.message for i in rec.issues if "not numbers" in i.message]
+    assert msgs == [f"{p}: column 'imu.accel_x': 1 cell(s) are not numbers (first 'abc' in data "
+                    "row 2); read as missing"]
+    np.testing.assert_array_equal(rec.streams["imu"].t_ns, [1_000_000, 3_000_000])

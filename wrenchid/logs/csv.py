@@ -272,6 +272,7 @@ def _to_table(path: Path, df: pd.DataFrame, headers: list[str], time_cols: list[
     numeric: dict[str, np.ndarray[Any, np.dtype[np.float64]]] = {}
     raw_time: dict[str, np.ndarray[Any, Any]] = {}
     text: dict[str, int] = {}
+    issues: list[Issue] = []
     for h in headers:
         col = df[h]
         if h in time_cols:
@@ -301,9 +302,15 @@ def _to_table(path: Path, df: pd.DataFrame, headers: list[str], time_cols: list[
         if nonempty and ok == 0:
             text[h] = nonempty
             continue
+        if ok < nonempty:
+            bad = np.flatnonzero((col.notna() & conv.isna()).to_numpy())
+            issues.append(Issue(
+                "nonfinite", h, f"{path}: column {h!r}: {bad.size} cell(s) are not numbers "
+                f"(first {str(col.iloc[bad[0]])!r} in data row {int(bad[0]) + 1}); read as "
+                "missing"))
         numeric[h] = conv.to_numpy(dtype=np.float64, na_value=np.nan)
     return Table(path=path, headers=headers, numeric=numeric, raw_time=raw_time, text=text,
-                 n_rows=len(df), container=container, notes=notes)
+                 n_rows=len(df), container=container, notes=notes, issues=issues)
 
 
 # -------------------------------------------------------------------------------------------
