@@ -672,3 +672,15 @@ def test_a_file_cut_inside_its_footer_is_reported(tmp_path):
     assert [i.kind for i in rec.issues] == ["truncated"]
     assert "does not end with an MCAP footer" in rec.issues[0].message
     assert not ref.issues
+
+
+def test_an_empty_log_is_said_to_be_empty_not_missing_a_topic(tmp_path):
+    from mcap.writer import Writer
+
+    path = tmp_path / "empty.mcap"
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        w.finish()
+    with pytest.raises(LogError, match=r"empty\.mcap: the log holds no topics"):
+        open_log(path, ReadOptions.build(topic_args=["imu=/imu"]))

@@ -580,6 +580,9 @@ class RosAssembler:
     def check_overrides(self) -> None:
         """Raise when an override names a topic the log does not have."""
         names = sorted({t for t, _ in self.plans})
+        if self.options.topics and not names:
+            raise LogError(f"{self.path}: the log holds no topics (no channels were recorded), "
+                           "so there is nothing to read")
         for stream, spec in self.options.topics.items():
             if not any(_topic_match(t, spec.topic) for t in names):
                 present = ", ".join(names[:20]) or "none"
