@@ -479,3 +479,19 @@ def test_rotor_speed_glitch_limits_are_in_the_data_units(name: str, unit: str,
     out = fixed.data[name] / scale
     assert out[10, 0] == pytest.approx(1100.0) and out[20, 1] == pytest.approx(500.0)
     assert len(notes) == 1 and ("1200 rad/s" in notes[0] or "11459 rpm" in notes[0])
+
+
+def test_a_landing_that_skips_along_the_floor_is_one_landing() -> None:
+    """The bundled take-off/landing flight touches down at hover thrust, hops 7 mm and skips on
+    the floor for 2.5 s before the ground takes its weight: one landing at the first touch
+    (truth), no collision."""
+    root = Path(__file__).resolve().parents[1] / "datasets" / "takeoff_landing"
+    res = run_replay(root / "log.mcap", load_vehicle(root / "vehicle.yaml"))
+    tr = pd.read_parquet(root / "truth.parquet")
+    t = tr.t.to_numpy()
+    floor = (tr.contact_plane_name == "floor").to_numpy()
+    first_touch = float(t[np.flatnonzero(floor & (t > 5.0))[0]])  # after the hover
+    kinds = [e.kind for e in res.detection.events]
+    assert kinds == ["takeoff", "landing"], kinds
+    landing = res.detection.events[1].t_start
+    assert 0.0 <= landing - first_touch < 0.02, (landing, first_touch)

@@ -744,34 +744,46 @@ def _touchdown(
 ) -> BoolArray:
     """Move each landing back to the touchdown: the earliest detector trigger within
     ``touchdown_lookback`` before the ground phase after which the vehicle stays at its landed
-    height (position known) or vertically still (velocity known). A vehicle that touches down
-    at hover thrust carries little weight until the motors slow down; the impact of the touch is
-    the first evidence."""
+    height (position known) or vertically still (velocity known), followed back through
+    further touches of the same kind (a vehicle skipping along the floor). A vehicle that
+    touches down at hover thrust carries little weight until the motors slow down; the impact of
+    the touch is the first evidence."""
     out = ground.copy()
     look = round(cfg.touchdown_lookback / dt)
     starts, ends = _runs(ground)
+    z = None if position is None else np.asarray(position, dtype=float)[:, 2]
     for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
         if s == 0:
             continue
-        lo = max(0, s - look)
-        cand = np.flatnonzero(trigger[lo:s]) + lo
-        if cand.size == 0:
-            continue
-        if position is not None:
-            z = np.asarray(position, dtype=float)[:, 2]
-            z_ground = float(np.median(z[s:min(e + 1, s + max(1, round(0.2 / dt)))]))
-            off = np.abs(z[lo:s] - z_ground) > cfg.touchdown_height
-        elif velocity is not None:
-            off = np.abs(np.asarray(velocity, dtype=float)[lo:s, 2]) > cfg.landed_max_speed
-        else:
-            off = np.zeros(s - lo, dtype=bool)
-            off[: max(0, s - lo - round(0.5 / dt))] = True  # no state: half a second at most
-        # the touchdown must be followed by samples that all stay at the ground
-        bad = np.flatnonzero(off)
-        first_ok = lo + (int(bad[-1]) + 1 if bad.size else 0)
-        cand = cand[cand >= first_ok]
-        if cand.size:
-            out[int(cand[0]):s] = True
+        z_ground = None if z is None else \
+            float(np.median(z[s:min(e + 1, s + max(1, round(0.2 / dt)))]))
+        first = s
+        # a vehicle that skips along the floor at hover thrust touches several times before
+        # the ground takes its weight: follow the touches back while it stays at the ground
+        while first > 0:
+            lo = max(0, first - look)
+            cand = np.flatnonzero(trigger[lo:first]) + lo
+            if cand.size == 0:
+                break
+            if z is not None:
+                off = np.abs(z[lo:first] - z_ground) > cfg.touchdown_height
+            elif velocity is not None:
+                off = np.abs(np.asarray(velocity, dtype=float)[lo:first, 2]) > \
+                    cfg.landed_max_speed
+            else:
+                off = np.zeros(first - lo, dtype=bool)
+                # no state: half a second at most, and no chaining
+                off[: max(0, first - lo - round(0.5 / dt))] = True
+            # the touchdown must be followed by samples that all stay at the ground
+            bad = np.flatnonzero(off)
+            first_ok = lo + (int(bad[-1]) + 1 if bad.size else 0)
+            cand = cand[cand >= first_ok]
+            if cand.size == 0 or int(cand[0]) >= first:
+                break
+            first = int(cand[0])
+            if z is None and velocity is None:
+                break
+        out[first:s] = True
     return out
 
 
