@@ -486,3 +486,24 @@ def test_the_source_inspect_shows_can_be_typed_back(shared_data: Path) -> None:
     with pytest.raises(LogError, match=r"no field 'esc\[9\]\.esc_rpm'"):
         read(path, ReadOptions(topics=parse_topic_overrides(
             ["rotor_speed=esc_status:esc[0,1,2,9].esc_rpm"])))
+
+
+@pytest.mark.shared_data
+def test_a_whole_message_with_never_filled_fields(shared_data: Path) -> None:
+    """battery_status of sample_px4_events.ulg has two fields that are NaN in every sample
+    (time_remaining_s, temperature): `--topic battery=battery_status` keeps the other fields
+    and says which were left out, instead of dropping every sample."""
+    from pyulog import ULog
+
+    from wrenchid.recording import parse_topic_overrides
+
+    path = shared_data / "pyulog" / "test" / "sample_px4_events.ulg"
+    rec = read(path, ReadOptions(topics=parse_topic_overrides(["battery=battery_status"])))
+    s = rec.streams["battery"]
+    ref = ULog(str(path), ["battery_status"]).data_list[0].data
+    assert len(s) == ref["timestamp"].size
+    col = s.columns.index("voltage_v")
+    np.testing.assert_allclose(s.values[:, col], ref["voltage_v"].astype(float))
+    assert "time_remaining_s" not in s.columns and "temperature" not in s.columns
+    assert any("time_remaining_s, temperature hold no finite value" in i.message
+               for i in rec.issues)

@@ -673,7 +673,19 @@ def _override_stream(log: _Log, stream: str, name: str, d: Any, spec: TopicSpec,
                        f"e.g. {stream}={name}:FIELD; fields: {_field_summary(d)}")
     names = [k for k in _fields(d) if k not in ("timestamp", "timestamp_sample")]
     t, stamp = _stamps_us(d)
-    ex = _Extract(t, _cols(d, names), None, "", columns=tuple(names), stamp=stamp)
+    vals = _cols(d, names)
+    # a field the vehicle never filled (NaN throughout) would make every sample non-finite
+    empty = np.zeros(len(names), dtype=bool)
+    if vals.size:
+        empty = np.asarray(~np.isfinite(vals).any(axis=0), dtype=bool)
+    if empty.any() and not empty.all():
+        flags = [bool(e) for e in empty]
+        dropped = [n for n, e in zip(names, flags, strict=True) if e]
+        issues.append(Issue("other", stream, f"{log.path}: --topic {stream}={spec.text}: "
+                            f"field(s) {', '.join(dropped)} hold no finite value; left out"))
+        names = [n for n, e in zip(names, flags, strict=True) if not e]
+        vals = vals[:, ~empty]
+    ex = _Extract(t, vals, None, "", columns=tuple(names), stamp=stamp)
     return _finish_stream(log, stream, name, d.name, ex, options, issues)
 
 
