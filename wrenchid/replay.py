@@ -26,7 +26,6 @@ and renamed at the end, so bad input leaves nothing behind.
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import json
 import math
@@ -41,6 +40,7 @@ from numpy.typing import NDArray
 from wrenchid import __version__
 from wrenchid.align import Flight, align
 from wrenchid.detect import Detection, DetectorConfig, detect
+from wrenchid.digest import file_sha256
 from wrenchid.errors import ConfigError, StreamMissing
 from wrenchid.estimate import (
     METHODS,
@@ -230,7 +230,7 @@ def run_replay(log: str | Path, vehicle: Vehicle, options: ReplayOptions | None 
 
     # hashing a large log costs about as much as decoding it; it runs beside the pipeline
     with ThreadPoolExecutor(max_workers=1) as pool:
-        digest = pool.submit(_sha256, path) if path.exists() else None
+        digest = pool.submit(file_sha256, path) if path.exists() else None
         result = _run(path, vehicle, opts)
         return replace(result, log_sha256=digest.result() if digest is not None else "")
 
@@ -412,19 +412,6 @@ def _repair_rotor_speeds(flight: Flight, vehicle: Vehicle) -> tuple[Flight, list
 # ---- output ----------------------------------------------------------------------------------
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    if path.is_dir():
-        for p in sorted(x for x in path.rglob("*") if x.is_file()):
-            h.update(str(p.relative_to(path)).encode())
-            h.update(bytes.fromhex(_sha256(p)))
-        return h.hexdigest()
-    with path.open("rb") as fh:
-        while chunk := fh.read(1 << 22):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _versions() -> dict[str, str | None]:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -491,13 +478,13 @@ def _run_json(result: ReplayResult) -> dict[str, Any]:
     veh = result.vehicle
     inputs: dict[str, Any] = {
         "log": {"path": str(result.log.resolve()), "format": result.log_format,
-                "sha256": result.log_sha256 or _sha256(result.log),
+                "sha256": result.log_sha256 or file_sha256(result.log),
                 "size_bytes": (sum(p.stat().st_size for p in result.log.rglob("*") if p.is_file())
                                if result.log.is_dir() else result.log.stat().st_size)},
     }
     if veh.source is not None and Path(veh.source).is_file():
         inputs["vehicle"] = {"path": str(Path(veh.source).resolve()),
-                             "sha256": _sha256(Path(veh.source))}
+                             "sha256": file_sha256(Path(veh.source))}
     contacts = result.isolation.by_event()
     events = []
     for ev in det.events:

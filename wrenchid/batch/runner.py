@@ -66,6 +66,7 @@ from wrenchid.batch.inputs import (
     load_vehicle_map,
     output_names,
 )
+from wrenchid.digest import file_sha256
 from wrenchid.errors import ConfigError, WrenchidError
 from wrenchid.replay import ReplayOptions
 from wrenchid.vehicle import Vehicle, load_vehicle
@@ -110,21 +111,6 @@ def default_jobs() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
         return max(1, os.cpu_count() or 1)
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file; of a folder log, of its files' relative names and hashes in order
-    (the digest ``replay`` records in ``run.json``)."""
-    h = hashlib.sha256()
-    if path.is_dir():
-        for p in sorted(x for x in path.rglob("*") if x.is_file()):
-            h.update(str(p.relative_to(path)).encode())
-            h.update(bytes.fromhex(file_sha256(p)))
-        return h.hexdigest()
-    with path.open("rb") as fh:
-        while chunk := fh.read(1 << 22):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _signature(path: Path) -> str:

@@ -7,7 +7,6 @@ values filled in and an ``identification`` section), the per-mode results, and w
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -20,6 +19,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from wrenchid.digest import file_sha256
 from wrenchid.identify.regression import FitQuality, LinearFit
 from wrenchid.identify.signals import runs
 from wrenchid.vehicle import Vehicle
@@ -370,20 +370,6 @@ def _plain(obj: Any) -> Any:
     if isinstance(obj, np.floating | float):
         return _num(float(obj))
     return obj
-
-
-def file_sha256(path: str | Path) -> str:
-    """SHA-256 of a file, or of every file of a directory in sorted relative-path order."""
-    p = Path(path)
-    h = hashlib.sha256()
-    files = sorted(q for q in p.rglob("*") if q.is_file()) if p.is_dir() else [p]
-    for f in files:
-        if p.is_dir():
-            h.update(str(f.relative_to(p)).encode())
-        with f.open("rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-    return h.hexdigest()
 
 
 def time_ranges(

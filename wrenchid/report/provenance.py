@@ -3,7 +3,6 @@ producing commands recorded about their inputs, versions and options, and every 
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import platform
@@ -14,6 +13,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from wrenchid.digest import file_sha256
 from wrenchid.report.figures import Context
 from wrenchid.report.html import Block, Cell, Num, Raw, Section, definition_list, esc, table
 from wrenchid.report.inputs import IdentifyData, IssData, ReplayData, ReportInputs
@@ -30,15 +30,6 @@ __all__ = [
 
 REPORT_PACKAGES = ("wrenchid", "numpy", "scipy", "pandas", "pyarrow", "matplotlib", "cvxpy")
 """Packages whose versions the report records for itself."""
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
-    h = hashlib.sha256()
-    with path.open("rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def package_versions(names: Iterable[str] = REPORT_PACKAGES) -> dict[str, str]:
