@@ -151,10 +151,6 @@ UNDETERMINED_COG = 5e-3
 """A CoG component whose standard error exceeds this (m) is not written."""
 
 
-def _undetermined(what: str) -> str:
-    return f"not determined by these logs ({what}); the prior is kept"
-
-
 def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, ModeResult]:
     """The vehicle with a mode's estimates written in, and the result with ``applied`` flags.
 
@@ -171,6 +167,12 @@ def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, Mod
     touched_inertia = False
     cog = np.array(v.cog, dtype=float)
     skipped: list[str] = []
+
+    def undetermined(i: int, what: str) -> None:
+        note = f"not determined by these logs ({what}); the prior is kept"
+        params[i] = replace(params[i], applied=False, note=note)
+        skipped.append(f"{result.mode}: {params[i].key} not written: {note}")
+
     for i, p in enumerate(params):
         parts = p.key.split(".")
         if parts[0] == "propulsion" and len(parts) == 3:
@@ -180,18 +182,14 @@ def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, Mod
                 params[i] = replace(p, applied=False)
         elif parts[0] == "inertia":
             if parts[1][0] == parts[1][1] and p.relative_error > UNDETERMINED_INERTIA:
-                params[i] = replace(p, applied=False, note=_undetermined(
-                    f"relative standard error {p.relative_error:.0%}"))
-                skipped.append(f"{result.mode}: {p.key} not written: {params[i].note}")
+                undetermined(i, f"relative standard error {p.relative_error:.0%}")
                 continue
             a, b = _INERTIA_INDEX[parts[1]]
             inertia[a, b] = inertia[b, a] = p.value
             touched_inertia = True
         elif parts[0] == "cog":
             if p.std_error > UNDETERMINED_COG:
-                params[i] = replace(p, applied=False, note=_undetermined(
-                    f"standard error {p.std_error * 1e3:.3g} mm"))
-                skipped.append(f"{result.mode}: {p.key} not written: {params[i].note}")
+                undetermined(i, f"standard error {p.std_error * 1e3:.3g} mm")
                 continue
             cog["xyz".index(parts[1])] = p.value
         elif p.key == "mass":
