@@ -13,6 +13,7 @@ from wrenchid.frames import GRAVITY
 from wrenchid.sim.contact import (
     FLOOR,
     POLYCARBONATE,
+    POLYSTYRENE,
     ContactMaterial,
     Plane,
     damping_for_restitution,
@@ -208,8 +209,11 @@ def test_friction_holds_a_yaw_couple_at_the_regularised_creep(box, couple):
     np.testing.assert_allclose(torque, -couple, rtol=1e-4)
 
 
-def test_friction_wall_hit_converges_at_the_default_steps(box):
-    """A pitched box sliding down as it hits the stock wall (μ = 0.3) at 1 m/s: the default
+@pytest.mark.parametrize("material", [POLYCARBONATE, POLYSTYRENE],
+                         ids=["polycarbonate", "polystyrene"])
+def test_friction_wall_hit_converges_at_the_default_steps(box, material):
+    """A pitched box sliding down as it hits the stock wall (μ = 0.3), or the Fig. 18 polystyrene
+    block (μ = 0.5), at 1 m/s: the default
     stepping (at most 1e-4 s, shortened by the contact rate bound to h·λ <= 2) against the same
     equations integrated in 1e-6 s steps at h·λ <= 0.25. Measured: velocities 3e-6 m/s,
     rates 5e-5 rad/s (of 1 rad/s), period-mean and instantaneous contact forces 7e-6 and
@@ -232,8 +236,8 @@ def test_friction_wall_hit_converges_at_the_default_steps(box):
             instants.append(np.concatenate([ph.out[OUT.F_CONTACT], ph.out[OUT.M_CONTACT]]))
         return np.array(states), np.array(means), np.array(instants)
 
-    s, m, i = run(POLYCARBONATE, CONTACT_COURANT)
-    s_ref, m_ref, i_ref = run(replace(POLYCARBONATE, substep=1e-6), 0.25)
+    s, m, i = run(material, CONTACT_COURANT)
+    s_ref, m_ref, i_ref = run(replace(material, substep=1e-6), 0.25)
     assert np.abs(m_ref[:, 3:]).max() > 0.1 and np.abs(m_ref[:, 1:3]).max() > 10.0  # friction
     np.testing.assert_allclose(s[:, :10], s_ref[:, :10], atol=1e-5)
     np.testing.assert_allclose(s[:, 10:], s_ref[:, 10:], atol=1e-4)

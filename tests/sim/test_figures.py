@@ -408,6 +408,55 @@ def test_fig12_force_amplification_settles_fastest(fig12: dict[str, WallOutcome]
     assert imp.altitude_excursion < adm.altitude_excursion
 
 
+# ---- Fig. 18: the polystyrene-block experiment, simulated --------------------------------------
+
+FIG18_REACTIONS = ("none", "stop", "bounce", "impedance")
+"""The reactions of the Fig. 18 experiment (the paper ran no admittance reflex there)."""
+
+
+def fig18_outcomes(seed: int = 1, speed: float = 1.0,
+                   reactions: tuple[str, ...] = FIG18_REACTIONS) -> dict[str, WallOutcome]:
+    hb = load_vehicle(HB_PATH)
+    return {rx: wall_outcome(simulate(build("block", vehicle=hb, reaction=rx, speed=speed),
+                                      seed=seed))
+            for rx in reactions}
+
+
+@pytest.fixture(scope="module")
+def fig18() -> dict[str, WallOutcome]:
+    return fig18_outcomes()
+
+
+def test_fig18_every_reaction_stabilises_and_impedance_is_fastest(
+        fig18: dict[str, WallOutcome]) -> None:
+    """Fig. 18 (polystyrene block, force estimate filtered with K_I = 3 s⁻¹, f_c = 0.6 N,
+    impedance d_v = 0.5 N·s/m): "The quadrotor crashed when the collision was not accounted for.
+    All reaction schemes stabilize the robot upon collision. Impedance mode with collision force
+    augmentation provides the fastest response." Measured at 0.5 and 1 m/s over seeds 1-2:
+    impedance 1.97-2.41 s, bounce 3.21-3.45 s, stop 2.91-6.05 s."""
+    assert fig18["none"].crashed
+    for rx in FIG18_REACTIONS[1:]:
+        o = fig18[rx]
+        assert not o.crashed, rx
+        # stop nudges the block with its frozen reference for 6 s before it rests (the run
+        # ends 7 s after the impact), so its last second still averages 0.02-0.03 m/s
+        assert math.isfinite(o.settling_time) and o.final_speed < 0.05, rx
+        assert o.max_tilt < 30.0 and o.altitude_excursion < 0.1, rx
+        # even the heavily filtered estimate's high-pass fires within a few ticks of the impact
+        assert 0.0 <= o.detection_delay < 0.02, rx
+    imp = fig18["impedance"].settling_time
+    for slow in ("stop", "bounce"):
+        assert imp < 0.85 * fig18[slow].settling_time, slow
+    # the softer block: the same impact is gentler than on polycarbonate (290 N there)
+    assert fig18["impedance"].peak_force < 250.0
+
+
+def fig18_table(outcomes: dict[str, WallOutcome]) -> str:
+    """The Fig. 18 Markdown table of docs/control.md."""
+    return fig12_table(outcomes).replace("wall contacts", "block contacts") \
+        .replace("gap to wall", "gap to block")
+
+
 def fig12_table(outcomes: dict[str, WallOutcome]) -> str:
     """The Markdown table of docs/control.md."""
     rows = [
@@ -416,7 +465,7 @@ def fig12_table(outcomes: dict[str, WallOutcome]) -> str:
         "wall contacts |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for rx in REACTIONS:
+    for rx in outcomes:
         o = outcomes[rx]
         settle = "crashed" if o.crashed else f"{o.settling_time:.2f}"
         rows.append(
@@ -428,8 +477,42 @@ def fig12_table(outcomes: dict[str, WallOutcome]) -> str:
     return "\n".join(rows)
 
 
+def impedance_damping_sweep(dampings: tuple[float, ...], seed: int = 1) -> dict[float, WallOutcome]:
+    """The Fig. 12 impedance reflex with other d_v (x, y), for docs/control.md."""
+    from dataclasses import replace
+
+    from wrenchid.sim.control import Impedance
+    from wrenchid.sim.reflex import _TABLE_III
+    from wrenchid.sim.scenarios import _reflex
+
+    hb = load_vehicle(HB_PATH)
+    mv = 0.25
+    out = {}
+    for dv in dampings:
+        imp = Impedance(virtual_mass=mv, damping=(dv, dv, mv * _TABLE_III.damping[2]),
+                        stiffness=(0.0, 0.0, mv * _TABLE_III.stiffness[2]))
+        sc = build("wall", vehicle=hb, reaction="impedance")
+        sc = replace(sc, controller=_reflex("impedance", impedance=imp))
+        out[dv] = wall_outcome(simulate(sc, seed=seed))
+    return out
+
+
 if __name__ == "__main__":
-    seeds = [int(a) for a in sys.argv[1:]] or [1]
+    # python tests/sim/test_figures.py [--fig18 | --damping] [SEEDS...]
+    args = sys.argv[1:]
+    mode = args.pop(0) if args and args[0].startswith("--") else "--fig12"
+    seeds = [int(a) for a in args] or [1]
     for s in seeds:
-        print(f"seed {s}")
-        print(fig12_table(fig12_outcomes(s)))
+        if mode == "--fig18":
+            for v in (0.5, 1.0):
+                print(f"seed {s}, {v:g} m/s")
+                print(fig18_table(fig18_outcomes(s, v, (*FIG18_REACTIONS, "admittance"))))
+        elif mode == "--damping":
+            print(f"seed {s}")
+            print("| d_v (N·s/m) | settling time (s) | retreat (m) | max tilt (°) |")
+            print("|---|---|---|---|")
+            for dv, o in impedance_damping_sweep((0.25, 0.5, 1.0, 2.0, 3.0), s).items():
+                print(f"| {dv:g} | {o.settling_time:.2f} | {o.retreat:.2f} | {o.max_tilt:.1f} |")
+        else:
+            print(f"seed {s}")
+            print(fig12_table(fig12_outcomes(s)))

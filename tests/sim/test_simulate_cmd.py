@@ -48,6 +48,26 @@ def test_simulate_wall_writes_log_truth_vehicle_and_summary(tmp_path: Path) -> N
     assert scen["summary"]["collisions"] == 1
 
 
+def test_simulate_block_uses_the_fig18_setting(tmp_path: Path) -> None:
+    """``block``: the polystyrene block, the K_I = 3 s⁻¹ force estimate and the d_v = 0.5 N·s/m
+    impedance reflex of Fig. 18, recorded in the scenario and visible in the run."""
+    from wrenchid.sim.contact import POLYSTYRENE
+
+    out = tmp_path / "block"
+    r = run("simulate", "block", "-o", str(out), "--reaction", "impedance", "--seed", "1")
+    assert r.returncode == 0, r.stderr
+    assert "polystyrene block" in r.stdout and "collisions:  1" in r.stdout
+    scen = json.loads((out / "scenario.json").read_text())
+    block = [p for p in scen["planes"] if p["name"] == "wall"][0]
+    assert block["stiffness"] == POLYSTYRENE.stiffness and block["friction"] == 0.5
+    truth = pq.read_table(out / "truth.parquet").to_pandas()
+    # the 3 s⁻¹ estimate is slow: far below the 83-186 N impact, it peaks at a few newtons
+    est = np.linalg.norm(truth[["est_fe_x", "est_fe_y", "est_fe_z"]].to_numpy(), axis=1)
+    fc = np.linalg.norm(truth[["f_contact_x", "f_contact_y", "f_contact_z"]].to_numpy(), axis=1)
+    assert fc.max() > 50.0 and 0.5 < est.max() < 5.0
+    assert "impedance" in set(truth["reflex"])
+
+
 def test_simulate_stand_as_csv(tmp_path: Path) -> None:
     out = tmp_path / "stand"
     r = run("simulate", "ft-stand", "-o", str(out), "--duration", "3", "--format", "csv")
@@ -70,7 +90,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path: Path, capsys) -> Non
     out = tmp_path / "never"
     line = fails("simulate", "hover", "-o", str(out), "--vehicle", str(tmp_path / "missing.yaml"))
     assert "missing.yaml" in line and "no such file" in line
-    assert "wall" in fails("simulate", "hover", "-o", str(out), "--reaction", "stop")
+    assert "wall and block scenarios, not hover" in fails("simulate", "hover", "-o", str(out),
+                                                          "--reaction", "stop")
     assert "--format" in fails("simulate", "hover", "-o", str(out), "--format", "hdf5")
     assert "scenario" in fails("simulate", "orbit", "-o", str(out))
     assert not out.exists()

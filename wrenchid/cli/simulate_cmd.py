@@ -65,7 +65,8 @@ def _iso(ns: int) -> str:
 _HELP = """Simulate SCENARIO and write DIR/log.* (mcap, bag, ROS 2 bag or CSV), truth.parquet,
 vehicle.yaml and scenario.json.
 
-Scenarios: hover, wall (Fig. 12; --reaction, --speed), multi-collision (Fig. 20), load (Fig. 17;
+Scenarios: hover, wall (Fig. 12; --reaction, --speed), block (Fig. 18: a polystyrene block,
+heavily filtered estimate; --reaction, --speed), multi-collision (Fig. 20), load (Fig. 17;
 --virtual-mass, --load-mass), wind-wall, takeoff-landing, ft-stand (Table IV on a F/T sensor),
 excitation (identification flight). Stamps count from --start-time (default
 2017-12-14T00:00:00Z)."""
@@ -89,10 +90,12 @@ def register(app: typer.Typer) -> None:
         ] = "mcap",
         reaction: Annotated[
             str | None,
-            typer.Option("--reaction", help="wall: none, stop, bounce, admittance or impedance."),
+            typer.Option("--reaction", help="wall, block: none, stop, bounce, admittance or "
+                                            "impedance."),
         ] = None,
         speed: Annotated[
-            float | None, typer.Option("--speed", help="wall: impact speed (m/s), default 1.")
+            float | None,
+            typer.Option("--speed", help="wall, block: impact speed (m/s), default 1."),
         ] = None,
         virtual_mass: Annotated[
             float | None, typer.Option("--virtual-mass", help="load: M_v (kg), default 0.25.")
@@ -130,14 +133,17 @@ def register(app: typer.Typer) -> None:
             raise ConfigError(f"{output}: expected an output directory, got an existing file")
         start_ns = START_NS if start_time is None else parse_start_time(start_time)
         options: dict[str, object] = {}
-        for name, value, allowed in (("reaction", reaction, "wall"), ("speed", speed, "wall"),
+        for name, value, allowed in (("reaction", reaction, "wall block"),
+                                     ("speed", speed, "wall block"),
                                      ("virtual_mass", virtual_mass, "load"),
                                      ("load_mass", load_mass, "load")):
             if value is None:
                 continue
-            if scenario != allowed:
+            if scenario not in allowed.split():
                 flag = "--" + name.replace("_", "-")
-                raise ConfigError(f"{flag}: applies to the {allowed} scenario, not {scenario}")
+                which = " and ".join(allowed.split())
+                noun = "scenarios" if " " in allowed else "scenario"
+                raise ConfigError(f"{flag}: applies to the {which} {noun}, not {scenario}")
             options[name] = value
         v = load_vehicle(vehicle) if vehicle is not None else None
         sc = build(scenario, v, duration=duration, **options)

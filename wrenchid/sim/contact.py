@@ -31,6 +31,11 @@ Default parameters (documented in docs/simulate.md):
   the effective value gives a 1 m/s impact of the 0.55 kg Hummingbird on one arm a contact of
   about 10 ms and a peak of about 200 N, the order measured for small multirotors, and keeps
   the impact resolvable by a 1 kHz IMU.
+* polystyrene block (Fig. 18): ``k = 3.0e5 N/m^1.5``, ``n = 1.5``, e = 0.4 at 1 m/s, friction
+  μ = 0.5. Expanded polystyrene (E about 5 MPa, ν about 0.1) under the same 5 mm tip has a Hertz
+  stiffness of about 5e5 N/m^1.5; in series with the arm (the polycarbonate value above) that is
+  about 3e5. Foam crushes, so the impact returns less energy than polycarbonate's. The values are
+  representative, not measured: the paper names the material only.
 * floor (landing gear on ground): ``k = 1e5 N/m^1.5``, ``n = 1.5``, e = 0.1 at 0.1 m/s
   (λ = 13.5 k s/m: a landing gear that does not bounce, damping ratio about 0.4 at rest),
   μ = 0.8.
@@ -49,6 +54,7 @@ from wrenchid.errors import ConfigError
 __all__ = [
     "FLOOR",
     "POLYCARBONATE",
+    "POLYSTYRENE",
     "ContactMaterial",
     "Plane",
     "damping_for_restitution",
@@ -153,6 +159,10 @@ class ContactMaterial:
 POLYCARBONATE = ContactMaterial(stiffness=1.0e6, exponent=1.5, restitution=0.7,
                                 restitution_speed=1.0, friction=0.3, substep=1e-4)
 """A polycarbonate wall hit by a rounded arm tip (Fig. 12), see the module docstring."""
+
+POLYSTYRENE = ContactMaterial(stiffness=3.0e5, exponent=1.5, restitution=0.4,
+                              restitution_speed=1.0, friction=0.5, substep=1e-4)
+"""A polystyrene block hit by a rounded arm tip (Fig. 18), see the module docstring."""
 
 FLOOR = ContactMaterial(stiffness=1.0e5, exponent=1.5, restitution=0.1, restitution_speed=0.1,
                         friction=0.8, substep=2.5e-4)

@@ -7,6 +7,9 @@ hover              the Hummingbird holds 1 m altitude for 10 s
 wall               Fig. 12: the Hummingbird flies at 1 m/s (``speed``) into a polycarbonate wall
                    at x = 1 m and reacts with ``reaction`` (none, stop, bounce, admittance,
                    impedance)
+block              Fig. 18: the same flight into a polystyrene block, with the experiment's
+                   heavily filtered estimate (K_I = 3 s⁻¹), 0.6 N threshold and d_v = 0.5 N·s/m
+                   impedance reflex (``reaction``, ``speed`` as for wall)
 multi-collision    Fig. 20: take-off, a waypoint flight that hits a wall three times with
                    equilibrium-bounce reflexes, two pushes by a "human" in hover, landing
 load               Fig. 17: a 100 g load is hung under the hovering vehicle at t = 2 s; the
@@ -38,7 +41,7 @@ from numpy.typing import NDArray
 
 from wrenchid.errors import ConfigError
 from wrenchid.frames import GRAVITY
-from wrenchid.sim.contact import FLOOR, POLYCARBONATE, ContactMaterial, Plane
+from wrenchid.sim.contact import FLOOR, POLYCARBONATE, POLYSTYRENE, ContactMaterial, Plane
 from wrenchid.sim.forces import AppliedForce
 from wrenchid.sim.interface import ControlInput, Controller, ControlOutput
 from wrenchid.sim.runner import Scenario
@@ -63,7 +66,8 @@ VEHICLES_DIR = Path(__file__).resolve().parents[2] / "datasets" / "vehicles"
 """The bundled vehicle files (Table III Hummingbird, Table IV coaxial hexacopter)."""
 
 DEFAULT_VEHICLES = {
-    "hover": "hummingbird", "wall": "hummingbird", "multi-collision": "hummingbird",
+    "hover": "hummingbird", "wall": "hummingbird", "block": "hummingbird",
+    "multi-collision": "hummingbird",
     "load": "hummingbird", "wind-wall": "hummingbird", "takeoff-landing": "hummingbird",
     "ft-stand": "coaxial_hexacopter", "excitation": "coaxial_hexacopter",
 }
@@ -226,6 +230,48 @@ def hover(vehicle: Vehicle, duration: float | None = None, **_: Any) -> Scenario
 def wall(vehicle: Vehicle, duration: float | None = None, reaction: str = "none",
          speed: float = 1.0, wall_x: float = 1.0, **_: Any) -> Scenario:
     """Fig. 12: fly at ``speed`` into a polycarbonate wall at x = ``wall_x`` and react."""
+    return _collide(vehicle, "wall", POLYCARBONATE, duration, reaction, speed, wall_x)
+
+
+FIG18_FORCE_GAIN = 3.0
+"""K_I of the force estimate in the Fig. 18 experiment (s⁻¹)."""
+
+FIG18_TORQUE_GAIN = 12.0
+"""K_I of the torque estimate in the Fig. 18 experiment (s⁻¹)."""
+
+FIG18_THRESHOLD = 0.6 / (0.55 * GRAVITY)
+"""The Fig. 18 collision threshold f_c = 0.6 N as a fraction of the 0.55 kg vehicle's weight."""
+
+FIG18_DAMPING = 0.5
+"""d_v of the Fig. 18 impedance reflex (N·s/m)."""
+
+
+def block(vehicle: Vehicle, duration: float | None = None, reaction: str = "none",
+          speed: float = 1.0, wall_x: float = 1.0, **_: Any) -> Scenario:
+    """Fig. 18: the Fig. 12 flight into a polystyrene block, with the experiment's heavily
+    filtered estimate (K_I = 3 s⁻¹ force, 12 s⁻¹ torque), its collision threshold (0.6 N on
+    the 0.55 kg vehicle, scaled with the weight) and its impedance reflex (d_v = 0.5 N·s/m)."""
+    from wrenchid.sim.control import Impedance, Tracking
+
+    table_iii = Tracking()
+    mv = 0.25
+    settings: dict[str, Any] = {}
+    if reaction == "impedance":
+        settings["impedance"] = Impedance(
+            virtual_mass=mv,
+            damping=(FIG18_DAMPING, FIG18_DAMPING, mv * table_iii.damping[2]),
+            stiffness=(0.0, 0.0, mv * table_iii.stiffness[2]),
+        )
+    return _collide(vehicle, "block", POLYSTYRENE, duration, reaction, speed, wall_x,
+                    settings=settings,
+                    common=_common(vehicle, FIG18_FORCE_GAIN, FIG18_TORQUE_GAIN,
+                                   fc_fraction=FIG18_THRESHOLD))
+
+
+def _collide(vehicle: Vehicle, name: str, material: ContactMaterial, duration: float | None,
+             reaction: str, speed: float, wall_x: float, settings: dict[str, Any] | None = None,
+             common: dict[str, Any] | None = None) -> Scenario:
+    """Fly at ``speed`` into a plane of ``material`` at x = ``wall_x`` and react."""
     from wrenchid.sim.reflex import REACTIONS
 
     if reaction not in REACTIONS:
@@ -246,15 +292,15 @@ def wall(vehicle: Vehicle, duration: float | None = None, reaction: str = "none"
         Waypoint(t_wall + 1.0 / speed, (contact_x + 1.0, 0.0, -1.0), (speed, 0.0, 0.0)),
         Waypoint(t_wall + 1.0 / speed + 1.0, (contact_x + 1.0 + speed / 2.0, 0.0, -1.0)),
     ])
-    controller = _reflex(reaction)
+    surface = "a polycarbonate wall" if name == "wall" else "a polystyrene block"
     return Scenario(
-        name="wall", description=f"{speed:g} m/s into a polycarbonate wall at x = {wall_x:g} m, "
+        name=name, description=f"{speed:g} m/s into {surface} at x = {wall_x:g} m, "
         f"reaction {reaction}", vehicle=vehicle, duration=duration or t_wall + 7.0,
-        planes=(Plane.floor(), Plane.wall_x(wall_x, POLYCARBONATE)),
-        position=(x0, 0.0, -1.0), reference=traj, controller=controller,
+        planes=(Plane.floor(), Plane.wall_x(wall_x, material)),
+        position=(x0, 0.0, -1.0), reference=traj, controller=_reflex(reaction, **(settings or {})),
         metadata={"reaction": reaction, "speed": speed, "wall_x": wall_x,
                   "reference_contact_time": t_wall},
-        **_common(vehicle),
+        **(common if common is not None else _common(vehicle)),
     )
 
 
@@ -460,6 +506,7 @@ def excitation(vehicle: Vehicle, duration: float | None = None, **_: Any) -> Sce
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "hover": hover,
     "wall": wall,
+    "block": block,
     "multi-collision": multi_collision,
     "load": load,
     "wind-wall": wind_wall,
