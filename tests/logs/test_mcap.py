@@ -220,6 +220,29 @@ def test_custom_type_through_field_paths(tmp_path):
                                [1000 * (k + 1) * 2 * math.pi / 60 for k in range(4)], rtol=1e-15)
 
 
+def test_an_index_list_picks_elements_in_the_listed_order(tmp_path):
+    """``rotors[3,0].rpm`` and ``velocity[2,0]``: one column per listed element, in the listed
+    order, converted like the whole field (RPM by the leaf name), as in PX4 ULog fields."""
+    msgs = [(T0 + i * MS, {"header": {"stamp": stamp(T0 + i * MS), "frame_id": "b"},
+                           "temperature_c": 20,
+                           "rotors": [{"erpm": 0, "rpm": 1000 * (k + 1) + i,
+                                       "current": 1.5 * k + i} for k in range(4)]})
+            for i in range(10)]
+    _t, _acc, _gyro, _q, w, topics = flight(20)
+    path = write_ros2(tmp_path / "c.mcap",
+                      [("/bank", "wrenchid_test/msg/RotorBank", msgs), topics[1]])
+    rec = open_log(path, ReadOptions.build(topic_args=["rotor_speed=/bank:rotors[3,0].rpm",
+                                                       "rotor_current=/bank:rotors[1,2].current"]))
+    rpm = np.array([[4000 + i, 1000 + i] for i in range(10)], dtype=float)
+    np.testing.assert_allclose(rec.stream("rotor_speed").values, rpm * 2 * math.pi / 60,
+                               rtol=1e-15)
+    np.testing.assert_array_equal(rec.stream("rotor_current").values,
+                                  [[1.5 + i, 3.0 + i] for i in range(10)])
+    assert rec.stream("rotor_speed").source.field == "rotors[3,0].rpm"
+    rec = open_log(path, ReadOptions.build(topic_args=["rotor_speed=/motor_speed:velocity[2,0]"]))
+    np.testing.assert_array_equal(rec.stream("rotor_speed").values, w[:, [2, 0]])
+
+
 def test_px4_messages_are_ned_already(tmp_path):
     n = 20
     t = T0 + np.arange(n) * 4 * MS
@@ -443,8 +466,9 @@ def test_override_errors_name_the_topic_and_the_fields(tmp_path):
         open_log(path, ReadOptions.build(topic_args=["rotor_speed=/motor_speed:velocityy"]))
     with pytest.raises(LogError, match="does not give the position stream by itself"):
         open_log(path, ReadOptions.build(topic_args=["position=/motor_speed"]))
-    with pytest.raises(LogError, match=r"listing several elements .* PX4 ULog fields only"):
-        open_log(path, ReadOptions.build(topic_args=["rotor_speed=/motor_speed:velocity[0,1]"]))
+    with pytest.raises(LogError, match=r"at most one index listing several elements"):
+        open_log(path, ReadOptions.build(
+            topic_args=["rotor_speed=/motor_speed:velocity[0,1][2,3]"]))
 
 
 # --------------------------------------------------------------------------------------------

@@ -414,3 +414,16 @@ def test_ros1_messages_in_an_mcap_file(tmp_path, rng):
         mw.finish()
     rec = open_log(path)
     check_values(rec, t, acc, gyro, q, w)
+
+
+@pytest.mark.parametrize("fmt", ["bag1", "bag2-sqlite3"])
+def test_an_index_list_in_a_bag(tmp_path, rng, fmt):
+    """The listed elements of a rotor-speed array, in the listed order, from a ROS 1 bag and a
+    ROS 2 sqlite3 bag (the same field paths as in MCAP)."""
+    ros1 = fmt == "bag1"
+    m, msgs, _t, _acc, _gyro, _q, w = flight(100, ros1, rng)
+    path = (write_bag1(tmp_path / "f.bag", m, msgs) if ros1
+            else write_bag2(tmp_path / "bag", m, msgs, StoragePlugin.SQLITE3))
+    name = "angular_velocities" if ros1 else "velocity"
+    rec = open_log(path, ReadOptions.build(topic_args=[f"rotor_speed=/motor_speed:{name}[3,1]"]))
+    np.testing.assert_array_equal(rec.stream("rotor_speed").values, w[:, [3, 1]])

@@ -58,7 +58,7 @@ def test_simulate_block_uses_the_fig18_setting(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     assert "polystyrene block" in r.stdout and "collisions:  1" in r.stdout
     scen = json.loads((out / "scenario.json").read_text())
-    block = [p for p in scen["planes"] if p["name"] == "wall"][0]
+    block = next(p for p in scen["planes"] if p["name"] == "wall")
     assert block["stiffness"] == POLYSTYRENE.stiffness and block["friction"] == 0.5
     truth = pq.read_table(out / "truth.parquet").to_pandas()
     # the 3 s⁻¹ estimate is slow: far below the 83-186 N impact, it peaks at a few newtons

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -508,6 +508,29 @@ def _bump(rule: StreamRule, by: int) -> StreamRule:
 
 _SPATIAL_WIDTH = {"imu": 6, "attitude": 4, "position": 3, "velocity": 3, "ft_wrench": 6,
                   "wrench_command": 6, "voltage": 1}
+
+
+def elements_rule(stream: str, sels: Sequence[Selector],
+                  resolved: Sequence[Resolved | None], canonical: bool) -> StreamRule:
+    """The rule for a field path with an index list, ``esc[0,1,2,3].rpm``: one selector per
+    listed element, their numbers side by side in the listed order, then converted as
+    :func:`field_rule` converts one of them (units from the leaf name).
+
+    Args:
+        stream: the stream name.
+        sels: one selector per listed element, each with a single index.
+        resolved: what each selector designates (None for JSON messages).
+        canonical: whether ``stream`` is a canonical stream.
+    """
+    base = field_rule(stream, sels[0], resolved[0], canonical)
+    if len(sels) == 1:
+        return base
+    one = base.build
+
+    def build(cols: Columns, convert: bool) -> FloatArray:
+        return one([np.hstack([_f(c) for c in cols])], convert)
+
+    return replace(base, fields=tuple(sels), build=build)
 
 
 def field_rule(stream: str, sel: Selector, resolved: Resolved | None,

@@ -42,6 +42,7 @@ from wrenchid.logs.ros_messages import (
     StreamRule,
     choose_stamps,
     converts,
+    elements_rule,
     expected_width,
     field_rule,
     rules_for,
@@ -244,12 +245,21 @@ class TopicPlan:
                         self._queue_override(_override(r), spec, label)
                     continue
             else:
-                path = tuple(p for p in spec.field if not isinstance(p, tuple))
-                if len(path) != len(spec.field):
-                    raise LogError(f"{label}: an index listing several elements ([0,1,...]) is "
-                                   "read in PX4 ULog fields only; in ROS messages name an array "
-                                   "field to get all its elements, or one element [i]")
-                rule = field_rule(stream, path, self._resolve(path, label), canonical)
+                lists = [k for k, p in enumerate(spec.field) if isinstance(p, tuple)]
+                if len(lists) > 1:
+                    raise LogError(f"{label}: expected at most one index listing several "
+                                   "elements ([0,1,...]) in a field path")
+                if lists:
+                    k = lists[0]
+                    listed = spec.field[k]
+                    assert isinstance(listed, tuple)
+                    sels = [tuple(p for p in (*spec.field[:k], i, *spec.field[k + 1:])
+                                  if not isinstance(p, tuple)) for i in listed]
+                    rule = elements_rule(stream, sels, [self._resolve(s, label) for s in sels],
+                                         canonical)
+                else:
+                    path = tuple(p for p in spec.field if not isinstance(p, tuple))
+                    rule = field_rule(stream, path, self._resolve(path, label), canonical)
             self._queue_override(rule, spec, label)
 
     def _queue_override(self, rule: StreamRule, spec: TopicSpec, label: str) -> None:
