@@ -507,3 +507,63 @@ def test_a_whole_message_with_never_filled_fields(shared_data: Path) -> None:
     assert "time_remaining_s" not in s.columns and "temperature" not in s.columns
     assert any("time_remaining_s, temperature hold no finite value" in i.message
                for i in rec.issues)
+
+
+def test_gps_utc_time_moves_every_stamp_onto_utc(tmp_path: Path) -> None:
+    """A boot-clock log with GPS fixes that carry a UTC time: every stamp moves by the median
+    ``time_utc_usec - timestamp`` (one fix 120 ms later than the others, one without a UTC time,
+    neither moves the median); the same log without UTC times stays on the boot clock."""
+    def log(path: Path, with_utc: bool) -> Path:
+        w = ULogWriter()
+        w.format("vehicle_local_position:uint64_t timestamp;float x;float y;float z;"
+                 "float vx;float vy;float vz;")
+        w.format("vehicle_gps_position:uint64_t timestamp;uint64_t time_utc_usec;")
+        w.subscribe("vehicle_local_position", 1)
+        w.subscribe("vehicle_gps_position", 2)
+        utc0 = 1_700_000_000_000_000  # 2023-11-14T22:13:20Z
+        for k in range(50):
+            t = 2_000_000 + 20_000 * k
+            w.data(1, struct.pack("<Q6f", t, 0.1 * k, 0.0, -1.0, 5.0, 0.0, 0.0))
+            if k % 5 == 0:
+                late = 120_000 if k == 10 else 0
+                utc = 0 if (k == 0 or not with_utc) else utc0 + t + late
+                w.data(2, struct.pack("<QQ", t, utc))
+        return w.save(path)
+
+    rec = read(log(tmp_path / "gps.ulg", True), ReadOptions())
+    off = 1_700_000_000_000_000_000
+    assert rec.metadata["clock"] == "utc" and rec.metadata["utc_offset_ns"] == off
+    assert rec.metadata["utc_source"] == "vehicle_gps_position.time_utc_usec"
+    pos = rec.streams["position"]
+    np.testing.assert_array_equal(pos.t_ns, off + 2_000_000_000 + 20_000_000 * np.arange(50))
+    assert rec.start_ns == off + 1_000_000_000  # the header's timestamp, moved as well
+    info = {t.topic: t for t in rec.topics}
+    assert info["vehicle_local_position"].first_ns == pos.t_ns[0]
+    boot = read(log(tmp_path / "boot.ulg", False), ReadOptions())
+    assert boot.metadata["clock"] == "boot" and "utc_offset_ns" not in boot.metadata
+    np.testing.assert_array_equal(boot.streams["position"].t_ns + off, pos.t_ns)
+
+
+@pytest.mark.shared_data
+def test_real_log_gets_its_gps_utc_time(shared_data: Path) -> None:
+    """robologs test.ulg counts from boot (first stamp 3 s); its GPS fixes put it on
+    2023-10-31 (UTC), the offset being pyulog's median time_utc_usec - timestamp."""
+    import datetime as dt
+
+    path = _robologs(shared_data)
+    gps = ULog(str(path)).get_dataset("vehicle_gps_position").data
+    ok = gps["time_utc_usec"] > 0
+    ref_off = int(np.median(gps["time_utc_usec"][ok].astype(np.int64)
+                            - gps["timestamp"][ok].astype(np.int64))) * 1000
+    rec = read(path, ReadOptions())
+    assert rec.metadata["utc_offset_ns"] == ref_off
+    sc = ULog(str(path)).get_dataset("sensor_combined").data
+    np.testing.assert_array_equal(rec.streams["imu"].t_ns,
+                                  sc["timestamp"].astype(np.int64) * 1000 + ref_off)
+    start = dt.datetime.fromtimestamp(rec.start_ns / 1e9, tz=dt.UTC)
+    assert start.date() == dt.date(2023, 10, 31)
+    from wrenchid.cli.inspect_cmd import format_summary, inspect_summary
+
+    line = next(ln for ln in format_summary(rec).splitlines() if ln.startswith("start:"))
+    assert "(2023-10-31T" in line and "UTC from vehicle_gps_position.time_utc_usec" in line
+    assert inspect_summary(rec)["clock"] == "utc"

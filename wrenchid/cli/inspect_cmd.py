@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -14,6 +15,8 @@ from wrenchid.recording import Recording
 
 __all__ = ["inspect_summary", "register"]
 
+_EPOCH_2000_NS = 946_684_800 * 10**9
+
 
 def inspect_summary(rec: Recording) -> dict[str, Any]:
     """A JSON-ready summary of a Recording (what ``inspect --json`` prints)."""
@@ -23,6 +26,7 @@ def inspect_summary(rec: Recording) -> dict[str, Any]:
         "start_ns": rec.start_ns,
         "end_ns": rec.end_ns,
         "duration_s": round(rec.duration_s, 6),
+        "clock": rec.metadata.get("clock") or ("utc" if rec.start_ns >= _EPOCH_2000_NS else None),
         "topics": [
             {
                 "topic": t.topic,
@@ -64,13 +68,24 @@ def _table(rows: list[list[str]], header: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _clock(rec: Recording) -> str:
+    """`` (2023-10-31T07:42:40.389Z)`` for an absolute start, `` (since boot)`` for a PX4
+    boot clock, with where a ULog's UTC time came from."""
+    if rec.start_ns < _EPOCH_2000_NS:
+        return " (since boot)" if rec.metadata.get("clock") == "boot" else ""
+    sec, frac = divmod(rec.start_ns, 10**9)
+    when = datetime.fromtimestamp(sec, tz=UTC).strftime("%Y-%m-%dT%H:%M:%S")
+    src = rec.metadata.get("utc_source")
+    return f" ({when}.{frac // 10**6:03d}Z" + (f", UTC from {src})" if src else ")")
+
+
 def format_summary(rec: Recording) -> str:
     """The human-readable ``inspect`` text, in the manner of ``mcap info``."""
     out = [
         f"file:      {rec.path}",
         f"format:    {rec.format}",
         f"duration:  {rec.duration_s:.3f} s",
-        f"start:     {rec.start_ns} ns",
+        f"start:     {rec.start_ns} ns{_clock(rec)}",
         f"end:       {rec.end_ns} ns",
         f"topics:    {len(rec.topics)}",
         "",

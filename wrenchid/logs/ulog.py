@@ -3,7 +3,10 @@
 ULog data are already in the paper's frames (world NED, body FRD; ``vehicle_attitude.q`` is
 (w, x, y, z) body FRD -> NED) and SI units, so they are taken as they are unless
 ``--frame ros`` forces a REP-103 conversion. Stamps are ``timestamp_sample`` where a message has
-it, else ``timestamp`` (µs since boot), converted to ns.
+it, else ``timestamp`` (µs since boot), converted to ns. When a GPS message
+(``vehicle_gps_position``, else ``sensor_gps``) has a UTC time, every stamp is moved onto UTC
+by the median ``time_utc_usec − timestamp`` (``metadata["clock"] == "utc"``, the offset in
+``metadata["utc_offset_ns"]``); otherwise stamps stay on the boot clock (``"boot"``).
 
 Canonical streams and their messages (instance 0 unless chosen with ``--topic``):
 
@@ -579,9 +582,57 @@ def read(path: Path, options: ReadOptions) -> Recording:
         if len(s):
             start = min(start, int(s.t_ns[0]))
             end = max(end, int(s.t_ns[-1]))
+    metadata = _metadata(log)
+    utc = _utc_offset_ns(log) if start < EPOCH_2000_NS else None
+    if utc is None:
+        metadata["clock"] = "boot" if start < EPOCH_2000_NS else "log"
+    else:
+        off, source = utc
+        streams = {k: replace(s, t_ns=s.t_ns + off) for k, s in streams.items()}
+        topics = [replace(ti, first_ns=None if ti.first_ns is None else ti.first_ns + off,
+                          last_ns=None if ti.last_ns is None else ti.last_ns + off)
+                  for ti in topics]
+        start, end = start + off, end + off
+        metadata["logged_messages"] = [(t + off, lvl, m)
+                                       for t, lvl, m in metadata["logged_messages"]]
+        metadata["dropouts"] = [(t + off, d) for t, d in metadata["dropouts"]]
+        metadata["clock"] = "utc"
+        metadata["utc_offset_ns"] = off
+        metadata["utc_source"] = source
     return Recording(path=p, format="ulog", start_ns=start, end_ns=end, topics=tuple(topics),
                      streams=streams, issues=tuple(issues), ambiguous=ambiguous,
-                     metadata=_metadata(log))
+                     metadata=metadata)
+
+
+EPOCH_2000_NS = 946_684_800 * 10**9
+"""2000-01-01 UTC (ns): a log whose stamps start earlier counts from the vehicle's boot."""
+
+_GPS_TOPICS = ("vehicle_gps_position", "sensor_gps")
+"""PX4 messages whose ``time_utc_usec`` ties the boot clock to UTC, in order of preference."""
+
+
+def _utc_offset_ns(log: _Log) -> tuple[int, str] | None:
+    """UTC minus the boot clock (ns) from the GPS messages, and the field it came from.
+
+    ``time_utc_usec`` is the UTC time of a fix and ``timestamp`` the boot time it was
+    published at; their median difference over the fixes that have a UTC time (after 2000)
+    moves every stamp onto UTC, as a ROS log's are. The fix-to-publication latency (tens to a
+    few hundred ms) stays in it. None when no GPS message has a UTC time.
+    """
+    for name in _GPS_TOPICS:
+        for key in sorted(k for k in log.topics if k == name or k.startswith(name + ".")):
+            d = log.topics[key]
+            data = d.data
+            if "time_utc_usec" not in data or "timestamp" not in data:
+                continue
+            tu = np.asarray(data["time_utc_usec"], dtype=np.int64)
+            ts = np.asarray(data["timestamp"], dtype=np.int64)
+            ok = tu > EPOCH_2000_NS // 1000
+            if not ok.any():
+                continue
+            off_us = int(np.median(tu[ok] - ts[ok]))
+            return off_us * 1000, f"{key}.time_utc_usec"
+    return None
 
 
 def _file_issues(log: _Log, issues: list[Issue]) -> None:
