@@ -495,3 +495,26 @@ def test_a_landing_that_skips_along_the_floor_is_one_landing() -> None:
     assert kinds == ["takeoff", "landing"], kinds
     landing = res.detection.events[1].t_start
     assert 0.0 <= landing - first_touch < 0.02, (landing, first_touch)
+
+
+def test_results_and_logs_moved_together_still_find_the_truth(tmp_path: Path) -> None:
+    """run.json records each input's path relative to the output directory as well, so the
+    report still finds the simulator's truth after the whole tree has moved."""
+    import shutil
+
+    from wrenchid.replay import write_replay
+    from wrenchid.report.inputs import find_truth
+
+    src = Path(__file__).resolve().parents[1] / "datasets" / "takeoff_landing"
+    a = tmp_path / "a"
+    shutil.copytree(src, a / "logs" / "tl")
+    res = run_replay(a / "logs" / "tl" / "log.mcap", load_vehicle(a / "logs" / "tl" /
+                                                                   "vehicle.yaml"))
+    write_replay(res, a / "results" / "tl")
+    run = json.loads((a / "results" / "tl" / "run.json").read_text())
+    assert run["inputs"]["log"]["relative_path"] == "../../logs/tl/log.mcap"
+    assert run["inputs"]["vehicle"]["relative_path"] == "../../logs/tl/vehicle.yaml"
+    b = tmp_path / "b"
+    a.rename(b)
+    found = find_truth(b / "results" / "tl", run)
+    assert found is not None and found.resolve() == (b / "logs" / "tl" / "truth.parquet").resolve()

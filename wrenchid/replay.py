@@ -473,17 +473,30 @@ def _estimate_table(result: ReplayResult) -> Any:
     return pa.table(cols, metadata=meta)
 
 
-def _run_json(result: ReplayResult) -> dict[str, Any]:
+def _relative(path: Path, out: Path | None) -> dict[str, str]:
+    """``{"relative_path": ...}``: the input from the output directory, so that a tree of
+    results and logs moved together still finds its inputs; empty across drives."""
+    if out is None:
+        return {}
+    try:
+        return {"relative_path": os.path.relpath(path.resolve(), out.resolve())}
+    except ValueError:
+        return {}
+
+
+def _run_json(result: ReplayResult, out: Path | None = None) -> dict[str, Any]:
     fl, det = result.flight, result.detection
     veh = result.vehicle
     inputs: dict[str, Any] = {
-        "log": {"path": str(result.log.resolve()), "format": result.log_format,
+        "log": {"path": str(result.log.resolve()), **_relative(result.log, out),
+                "format": result.log_format,
                 "sha256": result.log_sha256 or file_sha256(result.log),
                 "size_bytes": (sum(p.stat().st_size for p in result.log.rglob("*") if p.is_file())
                                if result.log.is_dir() else result.log.stat().st_size)},
     }
     if veh.source is not None and Path(veh.source).is_file():
         inputs["vehicle"] = {"path": str(Path(veh.source).resolve()),
+                             **_relative(Path(veh.source), out),
                              "sha256": file_sha256(Path(veh.source))}
     contacts = result.isolation.by_event()
     events = []
@@ -536,7 +549,7 @@ def write_replay(result: ReplayResult, out_dir: str | Path) -> list[Path]:
     # build everything in memory before touching the disk
     table = _estimate_table(result)
     events = _events_csv(result)
-    run = json.dumps(_clean(_run_json(result)), indent=2, allow_nan=False,
+    run = json.dumps(_clean(_run_json(result, out)), indent=2, allow_nan=False,
                      default=_json_default)
     try:
         out.mkdir(parents=True, exist_ok=True)

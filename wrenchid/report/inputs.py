@@ -330,6 +330,9 @@ def _run_inputs(run: Mapping[str, Any]) -> list[str]:
             p = it.get("path", it.get("file"))
             if isinstance(p, str):
                 out.append(p)
+            rel = it.get("relative_path")
+            if isinstance(rel, str):
+                out.append(rel)
     return out
 
 
@@ -366,7 +369,8 @@ def find_truth(d: Path, run: Mapping[str, Any]) -> Path | None:
     """The simulator's ``truth.parquet`` for the log of a replay, if one can be found.
 
     Looked for in the replay directory and next to each input log named in ``run.json``
-    (paths taken as written, then relative to the replay directory).
+    (its absolute path, then its path relative to the replay directory, so that results and
+    logs moved together are still found).
     """
     candidates = [d / "truth.parquet"]
     for log in _run_inputs(run):
