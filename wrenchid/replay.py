@@ -473,6 +473,36 @@ def _estimate_table(result: ReplayResult) -> Any:
     return pa.table(cols, metadata=meta)
 
 
+ONSET_WINDOW = 0.05
+"""The velocity before an event is the mean over this long before its onset (s)."""
+
+
+def onset_state(fl: Flight, t_start: float) -> dict[str, list[float]]:
+    """The vehicle's state as an event began, from the log (world NED, body FRD).
+
+    Returns ``position`` (m) and ``attitude`` (w, x, y, z) at the onset sample, and
+    ``velocity`` (m/s), the mean over the :data:`ONSET_WINDOW` before it (the approach
+    velocity, before the contact changes it); each only where its stream is valid there.
+    ``wrenchid simulate collision`` re-flies the event from these.
+    """
+    out: dict[str, list[float]] = {}
+    t = fl.t
+    if not len(t):
+        return out
+    i = min(int(np.searchsorted(t, t_start)), len(t) - 1)
+    for name in ("position", "attitude"):
+        if name in fl.data and fl.valid[name][i]:
+            out[name] = [float(x) for x in fl.data[name][i]]
+    if "velocity" in fl.data:
+        sel = (t >= t_start - ONSET_WINDOW) & (t < t_start) & fl.valid["velocity"]
+        if not sel.any() and fl.valid["velocity"][i]:
+            sel = np.zeros(len(t), dtype=bool)
+            sel[i] = True
+        if sel.any():
+            out["velocity"] = [float(x) for x in fl.data["velocity"][sel].mean(axis=0)]
+    return out
+
+
 def _relative(path: Path, out: Path | None) -> dict[str, str]:
     """``{"relative_path": ...}``: the input from the output directory, so that a tree of
     results and logs moved together still finds its inputs; empty across drives."""
@@ -506,6 +536,9 @@ def _run_json(result: ReplayResult, out: Path | None = None) -> dict[str, Any]:
                                "peak_force": ev.peak_force}
         if ev.id in contacts:
             rec["isolation"] = contacts[ev.id].to_dict()
+        onset = onset_state(fl, ev.t_start)
+        if onset:
+            rec["onset"] = onset
         events.append(rec)
     return {
         "command": "replay",

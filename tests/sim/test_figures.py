@@ -326,7 +326,7 @@ def wall_outcome(r: SimResult) -> WallOutcome:
 
     hull = sc.vehicle.hull.vertices if sc.vehicle.hull is not None else np.zeros((1, 3))
     front = float(np.max((quat_to_matrix(q[-1]) @ hull.T)[0]))
-    wall_x = float(sc.metadata["wall_x"])
+    wall_x = float(sc.metadata.get("wall_x", math.nan))  # nan: a plane that is not x = const
     return WallOutcome(
         reaction=str(sc.metadata["reaction"]),
         peak_force=float(f_contact[on_wall].max()),

@@ -90,8 +90,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path: Path, capsys) -> Non
     out = tmp_path / "never"
     line = fails("simulate", "hover", "-o", str(out), "--vehicle", str(tmp_path / "missing.yaml"))
     assert "missing.yaml" in line and "no such file" in line
-    assert "wall and block scenarios, not hover" in fails("simulate", "hover", "-o", str(out),
-                                                          "--reaction", "stop")
+    line = fails("simulate", "hover", "-o", str(out), "--reaction", "stop")
+    assert "wall, block and collision scenarios, not hover" in line
     assert "--format" in fails("simulate", "hover", "-o", str(out), "--format", "hdf5")
     assert "scenario" in fails("simulate", "orbit", "-o", str(out))
     assert not out.exists()

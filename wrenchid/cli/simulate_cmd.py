@@ -7,7 +7,7 @@ import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -15,6 +15,7 @@ from wrenchid.errors import ConfigError
 
 if TYPE_CHECKING:
     from wrenchid.sim.runner import Scenario, SimResult
+    from wrenchid.vehicle import Vehicle
 
 __all__ = ["parse_start_time", "register"]
 
@@ -66,10 +67,11 @@ _HELP = """Simulate SCENARIO and write DIR/log.* (mcap, bag, ROS 2 bag or CSV), 
 vehicle.yaml and scenario.json.
 
 Scenarios: hover, wall (Fig. 12; --reaction, --speed), block (Fig. 18: a polystyrene block,
-heavily filtered estimate; --reaction, --speed), multi-collision (Fig. 20), load (Fig. 17;
---virtual-mass, --load-mass), wind-wall, takeoff-landing, ft-stand (Table IV on a F/T sensor),
-excitation (identification flight). Stamps count from --start-time (default
-2017-12-14T00:00:00Z)."""
+heavily filtered estimate; --reaction, --speed), collision (a collision found by wrenchid replay,
+re-flown with another reaction; --from REPLAY_DIR, --event ID, --reaction, --material),
+multi-collision (Fig. 20), load (Fig. 17; --virtual-mass, --load-mass), wind-wall,
+takeoff-landing, ft-stand (Table IV on a F/T sensor), excitation (identification flight).
+Stamps count from --start-time (default 2017-12-14T00:00:00Z)."""
 
 
 def register(app: typer.Typer) -> None:
@@ -90,8 +92,8 @@ def register(app: typer.Typer) -> None:
         ] = "mcap",
         reaction: Annotated[
             str | None,
-            typer.Option("--reaction", help="wall, block: none, stop, bounce, admittance or "
-                                            "impedance."),
+            typer.Option("--reaction", help="wall, block, collision: none, stop, bounce, "
+                                            "admittance or impedance."),
         ] = None,
         speed: Annotated[
             float | None,
@@ -110,6 +112,21 @@ def register(app: typer.Typer) -> None:
             float | None,
             typer.Option("--rate", help="Loop, control and IMU rate (Hz); the other sensors' "
                          "rates must divide it. Default 1000 (500 for ft-stand, excitation)."),
+        ] = None,
+        source: Annotated[
+            Path | None,
+            typer.Option("--from", help="collision: a replay output directory (its run.json).",
+                         show_default=False),
+        ] = None,
+        event: Annotated[
+            int | None,
+            typer.Option("--event", help="collision: the id of the replayed collision to "
+                         "re-fly (default: the only one)."),
+        ] = None,
+        material: Annotated[
+            str | None,
+            typer.Option("--material", help="collision: polycarbonate (default) or "
+                         "polystyrene."),
         ] = None,
         start_time: Annotated[
             str | None,
@@ -133,19 +150,34 @@ def register(app: typer.Typer) -> None:
             raise ConfigError(f"{output}: expected an output directory, got an existing file")
         start_ns = START_NS if start_time is None else parse_start_time(start_time)
         options: dict[str, object] = {}
-        for name, value, allowed in (("reaction", reaction, "wall block"),
+        for name, value, allowed in (("reaction", reaction, "wall block collision"),
                                      ("speed", speed, "wall block"),
                                      ("virtual_mass", virtual_mass, "load"),
-                                     ("load_mass", load_mass, "load")):
+                                     ("load_mass", load_mass, "load"),
+                                     ("from", source, "collision"),
+                                     ("event", event, "collision"),
+                                     ("material", material, "collision")):
             if value is None:
                 continue
             if scenario not in allowed.split():
                 flag = "--" + name.replace("_", "-")
-                which = " and ".join(allowed.split())
-                noun = "scenarios" if " " in allowed else "scenario"
+                names = allowed.split()
+                which = ", ".join(names[:-1]) + " and " + names[-1] if len(names) > 1 \
+                    else names[0]
+                noun = "scenarios" if len(names) > 1 else "scenario"
                 raise ConfigError(f"{flag}: applies to the {which} {noun}, not {scenario}")
-            options[name] = value
+            if name not in ("from", "event"):
+                options[name] = value
         v = load_vehicle(vehicle) if vehicle is not None else None
+        if scenario == "collision":
+            if source is None:
+                raise ConfigError("collision: expected --from REPLAY_DIR, the output of "
+                                  "wrenchid replay whose collision is to be re-flown")
+            where, ev, logged = replayed_event(source, event)
+            options["event"] = ev
+            options["where"] = where
+            if v is None:
+                v = logged
         sc = build(scenario, v, duration=duration, **options)
         if rate is not None:
             if not 10.0 <= rate <= 20000.0:
@@ -186,6 +218,60 @@ def register(app: typer.Typer) -> None:
             size = _size(p)
             lines.append(f"  {key:9s} {p}  ({size / 1e6:.2f} MB)")
         typer.echo("\n".join(lines))
+
+
+def replayed_event(directory: Path, event_id: int | None) -> tuple[str, dict[str, Any], Vehicle]:
+    """A collision of a replay output directory, to re-fly: (label, event, vehicle).
+
+    Reads ``run.json``; the event is ``event_id``, or the only collision with an onset state
+    and an isolated plane. The vehicle is the one the replay used.
+
+    Raises:
+        ConfigError: no run.json, an unknown event id, an event that is not a re-flyable
+            collision, or several candidates and no ``--event``.
+    """
+    from wrenchid.errors import VehicleError
+    from wrenchid.report.inputs import read_json
+    from wrenchid.vehicle import vehicle_from_dict
+
+    run_path = directory / "run.json"
+    if not run_path.is_file():
+        raise ConfigError(f"--from {directory}: expected a replay output directory with a "
+                          "run.json (wrenchid replay LOG -o DIR)")
+    run = read_json(run_path)
+    events = run.get("events")
+    if not isinstance(events, list):
+        raise ConfigError(f"{run_path}: events: expected a list of replayed events")
+
+    def usable(e: Any) -> bool:
+        return isinstance(e, dict) and e.get("kind") == "collision" and "onset" in e \
+            and isinstance(e.get("isolation"), dict)
+
+    if event_id is None:
+        cands = [e for e in events if usable(e)]
+        if len(cands) != 1:
+            ids = ", ".join(str(e.get("id")) for e in cands) or "none"
+            raise ConfigError(f"{run_path}: expected one collision to re-fly, found "
+                              f"{len(cands)} (ids: {ids}); choose one with --event ID")
+        ev = cands[0]
+    else:
+        found = [e for e in events if isinstance(e, dict) and e.get("id") == event_id]
+        if not found:
+            ids = ", ".join(str(e.get("id")) for e in events if isinstance(e, dict))
+            raise ConfigError(f"{run_path}: --event {event_id}: no such event (ids: {ids})")
+        ev = found[0]
+        if ev.get("kind") != "collision":
+            raise ConfigError(f"{run_path}: --event {event_id}: expected a collision, got a "
+                              f"{ev.get('kind')} event")
+        if "onset" not in ev or not isinstance(ev.get("isolation"), dict):
+            raise ConfigError(f"{run_path}: --event {event_id}: the replay has no onset state "
+                              "or no isolated plane for it (a log without position, or a "
+                              "replay by an older wrenchid)")
+    try:
+        vehicle = vehicle_from_dict(run.get("vehicle"), source=f"{run_path}: vehicle")
+    except VehicleError as err:
+        raise ConfigError(str(err)) from None
+    return f"{run_path} event {ev.get('id')}", ev, vehicle
 
 
 def _run_with_progress(sc: Scenario, seed: int, start_ns: int) -> SimResult:

@@ -67,6 +67,7 @@ VEHICLES_DIR = Path(__file__).resolve().parents[2] / "datasets" / "vehicles"
 
 DEFAULT_VEHICLES = {
     "hover": "hummingbird", "wall": "hummingbird", "block": "hummingbird",
+    "collision": "hummingbird",
     "multi-collision": "hummingbird",
     "load": "hummingbird", "wind-wall": "hummingbird", "takeoff-landing": "hummingbird",
     "ft-stand": "coaxial_hexacopter", "excitation": "coaxial_hexacopter",
@@ -266,6 +267,108 @@ def block(vehicle: Vehicle, duration: float | None = None, reaction: str = "none
                     settings=settings,
                     common=_common(vehicle, FIG18_FORCE_GAIN, FIG18_TORQUE_GAIN,
                                    fc_fraction=FIG18_THRESHOLD))
+
+
+MATERIALS = {"polycarbonate": POLYCARBONATE, "polystyrene": POLYSTYRENE}
+"""Surface materials by name, for ``wrenchid simulate collision --material``."""
+
+
+def _vec(event: dict[str, Any], where: str, *keys: str, size: int = 3) -> FloatArray:
+    """A finite vector of ``size`` from nested keys of a run.json event, or a ConfigError."""
+    node: Any = event
+    for k in keys:
+        node = node.get(k) if isinstance(node, dict) else None
+    label = ".".join(keys)
+    if not isinstance(node, list) or len(node) != size or not all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            for x in node):
+        raise ConfigError(f"{where}: {label}: expected {size} finite numbers, got "
+                          f"{'nothing' if node is None else repr(node)}")
+    return np.asarray(node, dtype=float)
+
+
+def collision(vehicle: Vehicle, duration: float | None = None, reaction: str = "none",
+              event: dict[str, Any] | None = None, material: str = "polycarbonate",
+              where: str = "event", **_: Any) -> Scenario:
+    """Re-fly a collision that ``wrenchid replay`` found in a log, with another reaction.
+
+    The vehicle approaches along the logged approach velocity (``event["onset"]``: position,
+    velocity, attitude at the onset) at the logged speed and heading, and meets a plane of
+    ``material`` where the isolation put the obstacle (``event["isolation"]``: plane point and
+    normal, world NED); the reference continues 1 m beyond, as in Fig. 12. A floor lies at
+    z = 0 when the onset was at least 0.3 m above it, else 1 m below the onset.
+
+    Raises:
+        ConfigError: an event without an onset state or an isolated plane, or one the vehicle
+            was not flying into.
+    """
+    from wrenchid.frames import quat_to_matrix
+    from wrenchid.sim.reflex import REACTIONS
+
+    if reaction not in REACTIONS:
+        raise ConfigError(f"--reaction: expected one of {', '.join(REACTIONS)}, got {reaction!r}")
+    if material not in MATERIALS:
+        raise ConfigError(f"--material: expected one of {', '.join(MATERIALS)}, got {material!r}")
+    if event is None:
+        raise ConfigError("collision: expected a replayed event to re-fly (--from, --event)")
+    r_k = _vec(event, where, "onset", "position")
+    v = _vec(event, where, "onset", "velocity")
+    q = _vec(event, where, "onset", "attitude", size=4)
+    point = _vec(event, where, "isolation", "plane_point")
+    normal = _vec(event, where, "isolation", "normal")
+    n = normal / max(float(np.linalg.norm(normal)), 1e-12)
+    speed = float(np.linalg.norm(v))
+    into = -float(v @ n)
+    if into < 0.05:
+        raise ConfigError(
+            f"{where}: the vehicle was not flying into the isolated plane (approach speed along "
+            f"its normal {into:.3f} m/s, at least 0.05 expected): a push or a contact at rest "
+            "cannot be re-flown")
+    if speed > 5.0:
+        raise ConfigError(f"{where}: expected an approach speed of at most 5 m/s, got "
+                          f"{speed:.2f} m/s")
+    d = v / speed
+    rot = quat_to_matrix(q / np.linalg.norm(q))
+    yaw = math.atan2(float(rot[1, 0]), float(rot[0, 0]))
+    z_floor = 0.0 if r_k[2] < -0.3 else float(r_k[2]) + 1.0
+    clearance = _half_height(vehicle) + 0.15
+    # back along the approach: as far as 4 m (1 m to accelerate, 3 m to settle on the speed),
+    # less where that would start under the floor
+    length = 4.0
+    if d[2] < -1e-9:  # climbing into the obstacle: going back descends
+        length = min(length, (z_floor - clearance - float(r_k[2])) / -float(d[2]))
+    if length < 1.5:
+        raise ConfigError(f"{where}: the approach climbs too steeply to re-fly above the floor "
+                          f"({length:.2f} m of approach, at least 1.5 m needed)")
+    cruise = length - 1.0
+    start = r_k - d * length
+    t_cruise = 1.0 + 2.0 / speed
+    t_wall = t_cruise + cruise / speed
+
+    def at(x: FloatArray) -> tuple[float, float, float]:
+        return float(x[0]), float(x[1]), float(x[2])
+
+    vel = at(v)
+    traj = Trajectory.of([
+        Waypoint(1.0, at(start), yaw=yaw),
+        Waypoint(t_cruise, at(start + d), vel, yaw),
+        Waypoint(t_wall + 1.0 / speed, at(r_k + d), vel, yaw),
+        Waypoint(t_wall + 1.0 / speed + 1.0, at(r_k + d * (1.0 + speed / 2.0)), yaw=yaw),
+    ])
+    return Scenario(
+        name="collision",
+        description=f"{where} re-flown at {speed:.2f} m/s into a {material} plane, "
+                    f"reaction {reaction}",
+        vehicle=vehicle, duration=duration or t_wall + 7.0,
+        planes=(Plane.floor(z_floor), Plane.make(point, n, MATERIALS[material], "obstacle")),
+        position=at(start), yaw=yaw, reference=traj, controller=_reflex(reaction),
+        metadata={"reaction": reaction, "speed": speed, "material": material,
+                  "source_event": where, "onset_position": r_k.tolist(),
+                  "approach_velocity": v.tolist(), "plane_point": point.tolist(),
+                  "plane_normal": n.tolist(), "floor_z": z_floor,
+                  "reference_contact_time": t_wall},
+        **_common(vehicle),
+    )
 
 
 def _collide(vehicle: Vehicle, name: str, material: ContactMaterial, duration: float | None,
@@ -507,6 +610,7 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "hover": hover,
     "wall": wall,
     "block": block,
+    "collision": collision,
     "multi-collision": multi_collision,
     "load": load,
     "wind-wall": wind_wall,

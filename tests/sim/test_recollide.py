@@ -1,0 +1,139 @@
+"""``wrenchid simulate collision``: a collision found by ``replay`` re-flown with another reaction.
+
+The truth is the simulator itself: a wall hit logged without reaction is replayed, and re-flying
+the replayed event with a reflex must give what simulating that reflex on the same wall directly
+gives. What the replay records of the onset (position, approach velocity) is checked against the
+logged run's true state.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_figures import HB_PATH, wall_outcome
+
+from wrenchid.replay import run_replay, write_replay
+from wrenchid.sim.output import write_outputs
+from wrenchid.sim.physics import OUT
+from wrenchid.sim.runner import simulate
+from wrenchid.sim.scenarios import build
+from wrenchid.vehicle import load_vehicle
+
+SPEED = 0.8
+
+
+@pytest.fixture(scope="module")
+def replayed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    """A 0.8 m/s wall hit without reaction: simulated, written as MCAP, replayed."""
+    base = tmp_path_factory.mktemp("recollide")
+    hb = load_vehicle(HB_PATH)
+    logged = simulate(build("wall", vehicle=hb, reaction="none", speed=SPEED), seed=2)
+    paths = write_outputs(logged, base / "log", "mcap")
+    res = run_replay(paths["log"], load_vehicle(paths["vehicle"]))
+    write_replay(res, base / "replay")
+    return base / "replay", logged
+
+
+def _event(replay_dir: Path) -> dict:
+    run = json.loads((replay_dir / "run.json").read_text())
+    return next(e for e in run["events"] if e["kind"] == "collision")
+
+
+def test_the_replay_records_the_onset_state(replayed) -> None:
+    """The onset position is the true position at the first touch (within 2 cm, the detector
+    fires within a few ms and the mocap is noisy), the approach velocity the true one (3 %)."""
+    replay_dir, logged = replayed
+    ev = _event(replay_dir)
+    on_wall = np.array([p >= 0 and logged.scenario.planes[p].name == "wall"
+                        for p in logged.out[:, OUT.PLANE].astype(int)])
+    i0 = int(np.flatnonzero(on_wall)[0])
+    np.testing.assert_allclose(ev["onset"]["position"], logged.state[i0, 0:3], atol=0.02)
+    v_true = logged.state[i0 - 30:i0, 3:6].mean(axis=0)
+    np.testing.assert_allclose(ev["onset"]["velocity"], v_true, atol=0.03 * SPEED)
+    assert abs(np.linalg.norm(ev["onset"]["attitude"]) - 1.0) < 1e-6
+
+
+@pytest.mark.parametrize("reaction", ["none", "impedance", "bounce"])
+def test_re_flying_matches_simulating_the_reaction_directly(replayed, reaction: str) -> None:
+    """The re-flown event with reaction R against ``simulate wall --reaction R`` at the logged
+    speed: the same outcome (crash or not, contacts), settling within 0.3 s and retreat within
+    0.05 m (measured: 0.01-0.07 s, 0.00-0.01 m over the five reactions). The peak force is
+    lower, 178 N against 224 N: the isolated plane is the force direction, tilted 4.5° from the
+    wall by friction, so two hull vertices touch it first instead of the front face's four;
+    tested within 30 %."""
+    replay_dir, _ = replayed
+    hb = load_vehicle(HB_PATH)
+    ev = _event(replay_dir)
+    again = wall_outcome(simulate(build("collision", vehicle=hb, reaction=reaction, event=ev),
+                                  seed=3))
+    direct = wall_outcome(simulate(build("wall", vehicle=hb, reaction=reaction, speed=SPEED),
+                                   seed=3))
+    assert again.crashed == direct.crashed
+    assert again.wall_contacts == direct.wall_contacts
+    first = abs(again.peak_force - direct.peak_force) / direct.peak_force
+    assert first < 0.3, (again.peak_force, direct.peak_force)
+    if reaction != "none":
+        assert abs(again.settling_time - direct.settling_time) < 0.3
+        assert abs(again.retreat - direct.retreat) < 0.05
+        assert 0.0 <= again.detection_delay < 0.01
+    assert math.isnan(again.wall_distance)
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "wrenchid", *args], capture_output=True,
+                          text=True, check=False)
+
+
+def test_the_command_and_its_refusals(replayed, tmp_path: Path) -> None:
+    replay_dir, _ = replayed
+    out = tmp_path / "again"
+    r = run("simulate", "collision", "--from", str(replay_dir), "--reaction", "stop", "-o",
+            str(out))
+    assert r.returncode == 0, r.stderr
+    assert "re-flown at 0.80 m/s into a polycarbonate plane, reaction stop" in r.stdout
+    scen = json.loads((out / "scenario.json").read_text())
+    assert scen["scenario"] == "collision"
+    assert {p["name"] for p in scen["planes"]} == {"floor", "obstacle"}
+
+    def refused(*args: str) -> str:
+        r = run("simulate", "collision", "-o", str(tmp_path / "never"), *args)
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+        return lines[0]
+
+    assert "expected --from REPLAY_DIR" in refused()
+    assert "run.json" in refused("--from", str(tmp_path))
+    assert "no such event" in refused("--from", str(replay_dir), "--event", "9")
+    assert "expected a collision, got a landing event" in refused(
+        "--from", str(replay_dir), "--event", "2")
+    assert "--material: expected one of polycarbonate, polystyrene" in refused(
+        "--from", str(replay_dir), "--material", "glass")
+    assert "--speed: applies to the wall and block scenarios, not collision" in refused(
+        "--from", str(replay_dir), "--speed", "1")
+    assert not (tmp_path / "never").exists()
+    r = run("simulate", "wall", "-o", str(tmp_path / "never"), "--from", str(replay_dir))
+    assert r.returncode == 2 and "--from: applies to the collision scenario, not wall" in r.stderr
+
+
+def test_a_push_is_not_re_flown() -> None:
+    """A push in hover (the multi-collision flight's human push: the vehicle at rest, the
+    "plane" the push direction) has no approach into the plane and is refused by name."""
+    from wrenchid.errors import ConfigError
+
+    ev = {"kind": "collision", "id": 5,
+          "onset": {"position": [0.0, 0.0, -1.0], "velocity": [0.01, 0.02, 0.0],
+                    "attitude": [1.0, 0.0, 0.0, 0.0]},
+          "isolation": {"plane_point": [0.0, 0.27, -1.0], "normal": [0.0, -1.0, 0.0]}}
+    with pytest.raises(ConfigError, match=r"event 5: the vehicle was not flying into the "
+                                          r"isolated plane \(approach speed along its normal "
+                                          r"0\.020 m/s"):
+        build("collision", vehicle=load_vehicle(HB_PATH), event=ev, where="event 5")
+    del ev["onset"]["velocity"]
+    with pytest.raises(ConfigError, match=r"onset\.velocity: expected 3 finite numbers"):
+        build("collision", vehicle=load_vehicle(HB_PATH), event=ev, where="event 5")
