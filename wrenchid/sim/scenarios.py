@@ -10,6 +10,8 @@ wall               Fig. 12: the Hummingbird flies at 1 m/s (``speed``) into a po
 block              Fig. 18: the same flight into a polystyrene block, with the experiment's
                    heavily filtered estimate (K_I = 3 s⁻¹), 0.6 N threshold and d_v = 0.5 N·s/m
                    impedance reflex (``reaction``, ``speed`` as for wall)
+collision          a collision that ``wrenchid replay`` found (``event``: a run.json event with
+                   its onset state and isolated plane), re-flown with ``reaction``
 multi-collision    Fig. 20: take-off, a waypoint flight that hits a wall three times with
                    equilibrium-bounce reflexes, two pushes by a "human" in hover, landing
 load               Fig. 17: a 100 g load is hung under the hovering vehicle at t = 2 s; the
