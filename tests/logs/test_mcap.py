@@ -466,6 +466,9 @@ def test_override_errors_name_the_topic_and_the_fields(tmp_path):
         open_log(path, ReadOptions.build(topic_args=["rotor_speed=/motor_speed:velocityy"]))
     with pytest.raises(LogError, match="does not give the position stream by itself"):
         open_log(path, ReadOptions.build(topic_args=["position=/motor_speed"]))
+    for arg in ("rotor_speed=/motor_speed:velocity[0,9]", "rotor_speed=/motor_speed:velocity[9]"):
+        with pytest.raises(LogError, match=r"an index past the end of a sequence reads nothing"):
+            open_log(path, ReadOptions.build(topic_args=[arg]))
     with pytest.raises(LogError, match=r"at most one index listing several elements"):
         open_log(path, ReadOptions.build(
             topic_args=["rotor_speed=/motor_speed:velocity[0,1][2,3]"]))

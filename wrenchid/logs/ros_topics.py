@@ -525,6 +525,13 @@ def _override(rule: StreamRule) -> StreamRule:
                       rule.spatial, rule.columns)
 
 
+def _index_hint(spec: TopicSpec) -> str:
+    """A hint for an override whose field path has an index: past the end it reads nothing."""
+    if not any(isinstance(p, int | tuple) for p in spec.field):
+        return ""
+    return " (an index past the end of a sequence reads nothing: check it against the length)"
+
+
 def _topic_match(name: str, wanted: str) -> bool:
     return name == wanted or name.lstrip("/") == wanted.lstrip("/")
 
@@ -633,7 +640,8 @@ class RosAssembler:
                 plan_m = next((p for p in plans if _topic_match(p.topic, spec.topic)), None)
                 n = plan_m.count if plan_m is not None else 0
                 why = "has no messages" if n == 0 else "holds no usable values for it"
-                raise LogError(f"{path}: topic override {stream}={spec.text}: {spec.topic} {why}")
+                raise LogError(f"{path}: topic override {stream}={spec.text}: {spec.topic} {why}"
+                               + (_index_hint(spec) if n else ""))
         chosen: dict[str, tuple[TopicPlan, _Use]] = dict(forced)
         ambiguous: dict[str, tuple[str, ...]] = {}
         for stream, lst in cands.items():
@@ -712,7 +720,7 @@ class RosAssembler:
         if values.shape[0] and not _any_finite_row(values):
             msg = f"{label}: no finite samples in {values.shape[0]} messages"
             if use.spec is not None:
-                raise LogError(f"{self.path}: {msg}")
+                raise LogError(f"{self.path}: {msg}{_index_hint(use.spec)}")
             self.issue("nonfinite", plan.topic, f"{msg}; stream not read")
             return None
         spatial = rule.spatial
