@@ -23,6 +23,24 @@ def test_version_and_help() -> None:
     assert r.returncode == 0 and "inspect" in r.stdout
 
 
+@pytest.mark.parametrize(("args", "needles"), [
+    (("replay", "x.mcap", "-o", "out"), ("Missing option '--vehicle'", "wrenchid replay -h")),
+    (("simulate", "wall", "-o", "out", "--seed", "abc"), ("'--seed'", "wrenchid simulate -h")),
+    (("simulate",), ("Missing argument", "wrenchid simulate -h")),
+    (("inspect", "x.mcap", "--nope"), ("No such option: --nope",)),
+    (("nosuch",), ("No such command 'nosuch'", "wrenchid -h")),
+])
+def test_usage_errors_are_one_line(args: tuple[str, ...], needles: tuple[str, ...]) -> None:
+    """Whichever click typer runs on (its own bundled copy in newer releases), a usage error is
+    one line with the command's help to look at, exit status 2."""
+    _one_line_error(run(*args), *needles)
+
+
+def test_a_bare_command_shows_its_help() -> None:
+    r = run()
+    assert r.returncode == 0 and "Usage: wrenchid" in r.stdout and "replay" in r.stdout
+
+
 def _one_line_error(r: subprocess.CompletedProcess[str], *needles: str) -> None:
     assert r.returncode == 2, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]

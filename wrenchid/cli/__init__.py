@@ -86,11 +86,12 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write("wrenchid: interrupted\n")
         return 130
     except Exception as err:  # click usage errors and the like
-        import click
-
-        if isinstance(err, click.ClickException):
-            err.show()
-            return err.exit_code
+        if isinstance(err, _click_exceptions()):
+            if type(err).__name__ == "NoArgsIsHelpError":  # a bare command: its help
+                sys.stdout.write(err.format_message().rstrip() + "\n")  # type: ignore[attr-defined]
+                return 0
+            sys.stderr.write(f"wrenchid: error: {_usage_line(err)}\n")
+            return int(getattr(err, "exit_code", 2) or 2)
         raise
     if isinstance(status, int) and status:
         # typer turns Ctrl-C into exit status 130 and returns it when not standalone
@@ -98,6 +99,33 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.write("wrenchid: interrupted\n")
         return status
     return 0
+
+
+def _click_exceptions() -> tuple[type[BaseException], ...]:
+    """click's ClickException, and the copy of it that newer typer releases bundle."""
+    classes: list[type[BaseException]] = []
+    try:
+        import click
+
+        classes.append(click.ClickException)
+    except ImportError:  # pragma: no cover - typer without the click package
+        pass
+    try:
+        from typer._click.exceptions import ClickException as Bundled  # type: ignore[import-not-found,unused-ignore]
+
+        classes.append(Bundled)
+    except ImportError:
+        pass
+    return tuple(classes)
+
+
+def _usage_line(err: BaseException) -> str:
+    """A usage error as one line: the message, and where to find the command's help."""
+    fmt = getattr(err, "format_message", None)
+    text = _one_line(fmt() if callable(fmt) else str(err))
+    ctx = getattr(err, "ctx", None)
+    path = getattr(ctx, "command_path", None) if ctx is not None else None
+    return f"{text} (see {path} -h)" if isinstance(path, str) and path else text
 
 
 def _one_line(text: str) -> str:
