@@ -511,9 +511,10 @@ def test_a_whole_message_with_never_filled_fields(shared_data: Path) -> None:
 
 def test_gps_utc_time_moves_every_stamp_onto_utc(tmp_path: Path) -> None:
     """A boot-clock log with GPS fixes that carry a UTC time: every stamp moves by the median
-    ``time_utc_usec - timestamp`` (one fix 120 ms later than the others, one without a UTC time,
-    neither moves the median); the same log without UTC times stays on the boot clock."""
-    def log(path: Path, with_utc: bool) -> Path:
+    ``time_utc_usec - timestamp`` (one fix 120 ms later than the others, one without a UTC time
+    and two corrupt ones, from the future, change nothing); the same log without UTC times
+    stays on the boot clock."""
+    def log(path: Path, with_utc: bool, future: bool = False) -> Path:
         w = ULogWriter()
         w.format("vehicle_local_position:uint64_t timestamp;float x;float y;float z;"
                  "float vx;float vy;float vz;")
@@ -527,6 +528,10 @@ def test_gps_utc_time_moves_every_stamp_onto_utc(tmp_path: Path) -> None:
             if k % 5 == 0:
                 late = 120_000 if k == 10 else 0
                 utc = 0 if (k == 0 or not with_utc) else utc0 + t + late
+                if with_utc and k in (20, 25):  # corrupt fixes: the year 5138, and all ones
+                    utc = 10**17 if k == 20 else 2**64 - 1
+                if future:  # nothing but the year 5138
+                    utc = 10**17
                 w.data(2, struct.pack("<QQ", t, utc))
         return w.save(path)
 
@@ -541,6 +546,10 @@ def test_gps_utc_time_moves_every_stamp_onto_utc(tmp_path: Path) -> None:
     assert info["vehicle_local_position"].first_ns == pos.t_ns[0]
     boot = read(log(tmp_path / "boot.ulg", False), ReadOptions())
     assert boot.metadata["clock"] == "boot" and "utc_offset_ns" not in boot.metadata
+    # fixes from the future only (a stamp past int64 ns): not a UTC time, the boot clock stays
+    future = read(log(tmp_path / "future.ulg", False, future=True), ReadOptions())
+    assert future.metadata["clock"] == "boot"
+    np.testing.assert_array_equal(future.streams["position"].t_ns, boot.streams["position"].t_ns)
     np.testing.assert_array_equal(boot.streams["position"].t_ns + off, pos.t_ns)
 
 

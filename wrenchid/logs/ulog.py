@@ -33,6 +33,7 @@ from __future__ import annotations
 import contextlib
 import io
 import re
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -615,9 +616,10 @@ def _utc_offset_ns(log: _Log) -> tuple[int, str] | None:
     """UTC minus the boot clock (ns) from the GPS messages, and the field it came from.
 
     ``time_utc_usec`` is the UTC time of a fix and ``timestamp`` the boot time it was
-    published at; their median difference over the fixes that have a UTC time (after 2000)
-    moves every stamp onto UTC, as a ROS log's are. The fix-to-publication latency (tens to a
-    few hundred ms) stays in it. None when no GPS message has a UTC time.
+    published at; their median difference over the fixes that have a plausible UTC time (after
+    2000, not after tomorrow) moves every stamp onto UTC, as a ROS log's are. The
+    fix-to-publication latency (tens to a few hundred ms) stays in it. None when no GPS message
+    has a UTC time.
     """
     for name in _GPS_TOPICS:
         for key in sorted(k for k in log.topics if k == name or k.startswith(name + ".")):
@@ -625,12 +627,14 @@ def _utc_offset_ns(log: _Log) -> tuple[int, str] | None:
             data = d.data
             if "time_utc_usec" not in data or "timestamp" not in data:
                 continue
-            tu = np.asarray(data["time_utc_usec"], dtype=np.int64)
-            ts = np.asarray(data["timestamp"], dtype=np.int64)
-            ok = tu > EPOCH_2000_NS // 1000
+            # compared as unsigned first: a corrupt fix may hold any 64-bit value
+            tu = np.asarray(data["time_utc_usec"]).astype(np.uint64)
+            ts = np.asarray(data["timestamp"]).astype(np.uint64)
+            latest = np.uint64(int((time.time() + 86400.0) * 1e6))  # no log is from the future
+            ok = (tu > np.uint64(EPOCH_2000_NS // 1000)) & (tu < latest) & (ts < latest)
             if not ok.any():
                 continue
-            off_us = int(np.median(tu[ok] - ts[ok]))
+            off_us = int(np.median(tu[ok].astype(np.int64) - ts[ok].astype(np.int64)))
             return off_us * 1000, f"{key}.time_utc_usec"
     return None
 
