@@ -6,7 +6,8 @@ ULog data are already in the paper's frames (world NED, body FRD; ``vehicle_atti
 it, else ``timestamp`` (µs since boot), converted to ns. When a GPS message
 (``vehicle_gps_position``, else ``sensor_gps``) has a UTC time, every stamp is moved onto UTC
 by the median ``time_utc_usec − timestamp`` (``metadata["clock"] == "utc"``, the offset in
-``metadata["utc_offset_ns"]``); otherwise stamps stay on the boot clock (``"boot"``).
+``metadata["utc_offset_ns"]``); otherwise stamps stay on the boot clock (``"boot"``), unless they
+are absolute already (after 2000, as in PX4 SITL logs: ``"utc"`` without an offset).
 
 Canonical streams and their messages (instance 0 unless chosen with ``--topic``):
 
@@ -586,7 +587,7 @@ def read(path: Path, options: ReadOptions) -> Recording:
     metadata = _metadata(log)
     utc = _utc_offset_ns(log) if start < EPOCH_2000_NS else None
     if utc is None:
-        metadata["clock"] = "boot" if start < EPOCH_2000_NS else "log"
+        metadata["clock"] = "boot" if start < EPOCH_2000_NS else "utc"  # SITL: already UTC
     else:
         off, source = utc
         streams = {k: replace(s, t_ns=s.t_ns + off) for k, s in streams.items()}
