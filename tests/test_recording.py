@@ -37,6 +37,13 @@ def test_topic_spec_rejects_bad_text(bad: str) -> None:
         TopicSpec.parse(bad)
 
 
+def test_an_index_list_names_each_element_once() -> None:
+    assert TopicSpec.parse("/e:esc[3,0,2,1].rpm").field == ("esc", (3, 0, 2, 1), "rpm")
+    with pytest.raises(ConfigError, match=r"the index list \[0,0,1,0\] repeats 0; name each "
+                                          r"element once"):
+        TopicSpec.parse("/e:esc[0,0,1,0].rpm")
+
+
 def test_overrides_need_stream_and_topic() -> None:
     got = parse_topic_overrides(["imu=/imu/data", "rotor_speed=/motors:velocity"])
     assert got["imu"].topic == "/imu/data" and got["rotor_speed"].field == ("velocity",)

@@ -263,6 +263,11 @@ class TopicSpec:
                 parts.append(m.group(1))
                 for group in re.findall(r"\[([\d,]+)\]", m.group(2)):
                     idx = tuple(int(x) for x in group.split(","))
+                    twice = sorted({i for i in idx if idx.count(i) > 1})
+                    if twice:
+                        raise ConfigError(
+                            f"{where}: the index list [{group}] repeats "
+                            f"{', '.join(map(str, twice))}; name each element once, in {text!r}")
                     parts.append(idx[0] if len(idx) == 1 else idx)
         return cls(topic=topic, field=tuple(parts), text=s)
 

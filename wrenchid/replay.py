@@ -482,7 +482,8 @@ def onset_state(fl: Flight, t_start: float) -> dict[str, list[float]]:
 
     Returns ``position`` (m) and ``attitude`` (w, x, y, z) at the onset sample, and
     ``velocity`` (m/s), the mean over the :data:`ONSET_WINDOW` before it (the approach
-    velocity, before the contact changes it); each only where its stream is valid there.
+    velocity, before the contact changes it; from the positions at the window's ends when the
+    log has no velocity); each only where its stream is valid there.
     ``wrenchid simulate collision`` re-flies the event from these.
     """
     out: dict[str, list[float]] = {}
@@ -493,13 +494,21 @@ def onset_state(fl: Flight, t_start: float) -> dict[str, list[float]]:
     for name in ("position", "attitude"):
         if name in fl.data and fl.valid[name][i]:
             out[name] = [float(x) for x in fl.data[name][i]]
+    window = (t >= t_start - ONSET_WINDOW) & (t < t_start)
     if "velocity" in fl.data:
-        sel = (t >= t_start - ONSET_WINDOW) & (t < t_start) & fl.valid["velocity"]
+        sel = window & fl.valid["velocity"]
         if not sel.any() and fl.valid["velocity"][i]:
             sel = np.zeros(len(t), dtype=bool)
             sel[i] = True
         if sel.any():
             out["velocity"] = [float(x) for x in fl.data["velocity"][sel].mean(axis=0)]
+    if "velocity" not in out and "position" in fl.data:
+        # no velocity stream: the mean velocity over the window from the positions at its ends
+        idx = np.flatnonzero(window & fl.valid["position"])
+        if idx.size >= 2 and t[idx[-1]] - t[idx[0]] >= 0.5 * ONSET_WINDOW:
+            a, b = int(idx[0]), int(idx[-1])
+            dv = (fl.data["position"][b] - fl.data["position"][a]) / (t[b] - t[a])
+            out["velocity"] = [float(x) for x in dv]
     return out
 
 

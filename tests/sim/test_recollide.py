@@ -137,3 +137,76 @@ def test_a_push_is_not_re_flown() -> None:
     del ev["onset"]["velocity"]
     with pytest.raises(ConfigError, match=r"onset\.velocity: expected 3 finite numbers"):
         build("collision", vehicle=load_vehicle(HB_PATH), event=ev, where="event 5")
+
+
+def _edited(replay_dir: Path, tmp: Path, edit) -> Path:
+    """A copy of the replay directory whose collision event is changed by ``edit(event, run)``."""
+    import shutil
+
+    d = tmp / "edited"
+    shutil.copytree(replay_dir, d)
+    run = json.loads((d / "run.json").read_text())
+    ev = next(e for e in run["events"] if e["kind"] == "collision")
+    edit(ev, run)
+    (d / "run.json").write_text(json.dumps(run))
+    return d
+
+
+@pytest.mark.parametrize(("edit", "needle"), [
+    (lambda e, r: e["onset"].update(attitude=[0, 0, 0, 0]),
+     "onset.attitude: expected a unit vector, got length 0"),
+    (lambda e, r: e["isolation"].update(normal=[0, 0, 0]),
+     "isolation.normal: expected a unit vector, got length 0"),
+    (lambda e, r: e["isolation"].update(plane_point=[-5, 0, -1]),
+     "m inside the obstacle, measured along the isolated plane's normal"),
+    (lambda e, r: e["isolation"].update(plane_point=[20, 0, -1]), "m away from it"),
+    (lambda e, r: e["onset"].update(position=[1e16, 0, -1]),
+     "onset.position: expected numbers of at most 100000 in magnitude"),
+    (lambda e, r: e["onset"].update(velocity=[1e308, 1e308, 0]),
+     "onset.velocity: expected numbers of at most 100 in magnitude"),
+    (lambda e, r: r.pop("vehicle"), "vehicle: missing; give the vehicle with --vehicle"),
+    (lambda e, r: e.pop("onset"), "the replay has no onset state"),
+])
+def test_inconsistent_events_are_refused(replayed, tmp_path: Path, edit, needle: str) -> None:
+    replay_dir, _ = replayed
+    d = _edited(replay_dir, tmp_path, edit)
+    r = run("simulate", "collision", "--from", str(d), "-o", str(tmp_path / "never"))
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and needle in lines[0], r.stderr
+    assert not (tmp_path / "never").exists()
+
+
+def test_vehicle_and_normal_options(replayed, tmp_path: Path) -> None:
+    """--vehicle replaces a broken vehicle of run.json; --normal replaces the isolated normal
+    (a wall known to face -x: the plane in scenario.json is then exactly that)."""
+    replay_dir, _ = replayed
+    d = _edited(replay_dir, tmp_path, lambda e, r: r["vehicle"].update(mass=-1))
+    r = run("simulate", "collision", "--from", str(d), "-o", str(tmp_path / "x"))
+    assert r.returncode == 2 and "mass" in r.stderr and "--vehicle" in r.stderr
+    out = tmp_path / "y"
+    r = run("simulate", "collision", "--from", str(d), "--vehicle", str(HB_PATH),
+            "--normal=-1,0,0", "--duration", "3", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((out / "scenario.json").read_text())
+    assert meta["plane_normal"] == [-1.0, 0.0, 0.0]
+    r = run("simulate", "collision", "--from", str(d), "--vehicle", str(HB_PATH),
+            "--normal=-1,0", "-o", str(tmp_path / "z"))
+    assert r.returncode == 2 and "--normal: expected three numbers X,Y,Z" in r.stderr
+
+
+def test_the_approach_velocity_from_positions_alone(replayed) -> None:
+    """A log without a velocity stream: the onset's approach velocity is differenced from the
+    positions over the same 50 ms, and agrees with the velocity stream's mean to 3 %."""
+    import dataclasses
+
+    from wrenchid.replay import onset_state
+
+    replay_dir, _ = replayed
+    ev = _event(replay_dir)
+    res = run_replay(replay_dir.parent / "log" / "log.mcap",
+                     load_vehicle(replay_dir.parent / "log" / "vehicle.yaml"))
+    fl = res.flight
+    bare = dataclasses.replace(fl, data={k: v for k, v in fl.data.items() if k != "velocity"},
+                               valid={k: v for k, v in fl.valid.items() if k != "velocity"})
+    got = onset_state(bare, ev["t_start"])["velocity"]
+    np.testing.assert_allclose(got, ev["onset"]["velocity"], atol=0.03 * SPEED)

@@ -128,6 +128,12 @@ def register(app: typer.Typer) -> None:
             typer.Option("--material", help="collision: polycarbonate (default) or "
                          "polystyrene."),
         ] = None,
+        normal: Annotated[
+            str | None,
+            typer.Option("--normal", help="collision: the obstacle's normal NX,NY,NZ (world "
+                         "NED, out of the obstacle) instead of the isolated one, e.g. "
+                         "--normal=-1,0,0 for a wall known to face -x."),
+        ] = None,
         start_time: Annotated[
             str | None,
             typer.Option("--start-time", help="Stamp of t = 0: ISO 8601 UTC "
@@ -156,7 +162,8 @@ def register(app: typer.Typer) -> None:
                                      ("load_mass", load_mass, "load"),
                                      ("from", source, "collision"),
                                      ("event", event, "collision"),
-                                     ("material", material, "collision")):
+                                     ("material", material, "collision"),
+                                     ("normal", normal, "collision")):
             if value is None:
                 continue
             if scenario not in allowed.split():
@@ -166,14 +173,16 @@ def register(app: typer.Typer) -> None:
                     else names[0]
                 noun = "scenarios" if len(names) > 1 else "scenario"
                 raise ConfigError(f"{flag}: applies to the {which} {noun}, not {scenario}")
-            if name not in ("from", "event"):
+            if name == "normal":
+                options[name] = _triple(str(value), "--normal")
+            elif name not in ("from", "event"):
                 options[name] = value
         v = load_vehicle(vehicle) if vehicle is not None else None
         if scenario == "collision":
             if source is None:
                 raise ConfigError("collision: expected --from REPLAY_DIR, the output of "
                                   "wrenchid replay whose collision is to be re-flown")
-            where, ev, logged = replayed_event(source, event)
+            where, ev, logged = replayed_event(source, event, with_vehicle=v is None)
             options["event"] = ev
             options["where"] = where
             if v is None:
@@ -220,15 +229,31 @@ def register(app: typer.Typer) -> None:
         typer.echo("\n".join(lines))
 
 
-def replayed_event(directory: Path, event_id: int | None) -> tuple[str, dict[str, Any], Vehicle]:
+def _triple(text: str, flag: str) -> tuple[float, float, float]:
+    """``X,Y,Z`` as three finite numbers, or a ConfigError naming ``flag``."""
+    import math
+
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        vals = []
+    if len(vals) != 3 or not all(math.isfinite(x) for x in vals):
+        raise ConfigError(f"{flag}: expected three numbers X,Y,Z, got {text!r}")
+    return vals[0], vals[1], vals[2]
+
+
+def replayed_event(directory: Path, event_id: int | None, with_vehicle: bool = True,
+                   ) -> tuple[str, dict[str, Any], Vehicle | None]:
     """A collision of a replay output directory, to re-fly: (label, event, vehicle).
 
-    Reads ``run.json``; the event is ``event_id``, or the only collision with an onset state
-    and an isolated plane. The vehicle is the one the replay used.
+    Reads ``run.json``; the event is ``event_id``, or the only collision. The vehicle is the
+    one the replay used (None when ``with_vehicle`` is False: another is given).
 
     Raises:
-        ConfigError: no run.json, an unknown event id, an event that is not a re-flyable
-            collision, or several candidates and no ``--event``.
+        ConfigError: no run.json, an unknown event id, an event that is not a collision or
+            lacks what a re-flight needs, several collisions and no ``event_id``, or (with
+            ``with_vehicle``) a run.json without a usable vehicle.
     """
     from wrenchid.errors import VehicleError
     from wrenchid.report.inputs import read_json
@@ -242,35 +267,37 @@ def replayed_event(directory: Path, event_id: int | None) -> tuple[str, dict[str
     events = run.get("events")
     if not isinstance(events, list):
         raise ConfigError(f"{run_path}: events: expected a list of replayed events")
-
-    def usable(e: Any) -> bool:
-        return isinstance(e, dict) and e.get("kind") == "collision" and "onset" in e \
-            and isinstance(e.get("isolation"), dict)
-
     if event_id is None:
-        cands = [e for e in events if usable(e)]
+        cands = [e for e in events if isinstance(e, dict) and e.get("kind") == "collision"]
         if len(cands) != 1:
             ids = ", ".join(str(e.get("id")) for e in cands) or "none"
             raise ConfigError(f"{run_path}: expected one collision to re-fly, found "
                               f"{len(cands)} (ids: {ids}); choose one with --event ID")
         ev = cands[0]
+        label = f"event {ev.get('id')}"
     else:
         found = [e for e in events if isinstance(e, dict) and e.get("id") == event_id]
         if not found:
             ids = ", ".join(str(e.get("id")) for e in events if isinstance(e, dict))
-            raise ConfigError(f"{run_path}: --event {event_id}: no such event (ids: {ids})")
+            raise ConfigError(f"{run_path}: --event {event_id}: no such event (ids: "
+                              f"{ids or 'none'})")
         ev = found[0]
+        label = f"--event {event_id}"
         if ev.get("kind") != "collision":
-            raise ConfigError(f"{run_path}: --event {event_id}: expected a collision, got a "
+            raise ConfigError(f"{run_path}: {label}: expected a collision, got a "
                               f"{ev.get('kind')} event")
-        if "onset" not in ev or not isinstance(ev.get("isolation"), dict):
-            raise ConfigError(f"{run_path}: --event {event_id}: the replay has no onset state "
-                              "or no isolated plane for it (a log without position, or a "
-                              "replay by an older wrenchid)")
-    try:
-        vehicle = vehicle_from_dict(run.get("vehicle"), source=f"{run_path}: vehicle")
-    except VehicleError as err:
-        raise ConfigError(str(err)) from None
+    if "onset" not in ev or not isinstance(ev.get("isolation"), dict):
+        raise ConfigError(f"{run_path}: {label}: the replay has no onset state or no isolated "
+                          "plane for it (a log without position, or a replay by an older "
+                          "wrenchid)")
+    vehicle = None
+    if with_vehicle:
+        if "vehicle" not in run:
+            raise ConfigError(f"{run_path}: vehicle: missing; give the vehicle with --vehicle")
+        try:
+            vehicle = vehicle_from_dict(run["vehicle"], source=f"{run_path}: vehicle")
+        except VehicleError as err:
+            raise ConfigError(f"{err} (or give the vehicle with --vehicle)") from None
     return f"{run_path} event {ev.get('id')}", ev, vehicle
 
 

@@ -195,6 +195,13 @@ def _half_height(vehicle: Vehicle) -> float:
     return float(np.max(vehicle.hull.vertices[:, 2]))
 
 
+def _hull_points(vehicle: Vehicle) -> FloatArray:
+    """The points that touch planes: the hull's vertices, else the rotor centres and origin."""
+    if vehicle.hull is not None:
+        return np.asarray(vehicle.hull.vertices, dtype=float)
+    return np.vstack([vehicle.positions, np.zeros((1, 3))])
+
+
 def _front(vehicle: Vehicle) -> float:
     """Distance from the body origin to the foremost hull point (m)."""
     if vehicle.hull is None:
@@ -275,8 +282,10 @@ MATERIALS = {"polycarbonate": POLYCARBONATE, "polystyrene": POLYSTYRENE}
 """Surface materials by name, for ``wrenchid simulate collision --material``."""
 
 
-def _vec(event: dict[str, Any], where: str, *keys: str, size: int = 3) -> FloatArray:
-    """A finite vector of ``size`` from nested keys of a run.json event, or a ConfigError."""
+def _vec(event: dict[str, Any], where: str, *keys: str, size: int = 3,
+         limit: float = 1e5) -> FloatArray:
+    """A vector of ``size`` finite numbers of at most ``limit`` in magnitude, from nested keys of
+    a run.json event, or a ConfigError."""
     node: Any = event
     for k in keys:
         node = node.get(k) if isinstance(node, dict) else None
@@ -286,23 +295,36 @@ def _vec(event: dict[str, Any], where: str, *keys: str, size: int = 3) -> FloatA
             for x in node):
         raise ConfigError(f"{where}: {label}: expected {size} finite numbers, got "
                           f"{'nothing' if node is None else repr(node)}")
+    if max(abs(float(x)) for x in node) > limit:
+        raise ConfigError(f"{where}: {label}: expected numbers of at most {limit:g} in "
+                          f"magnitude, got {node!r}")
     return np.asarray(node, dtype=float)
+
+
+def _unit(x: FloatArray, where: str, label: str) -> FloatArray:
+    """``x`` normalised; it must be a unit vector already, up to a factor of two."""
+    norm = float(np.linalg.norm(x))
+    if not 0.5 <= norm <= 2.0:
+        raise ConfigError(f"{where}: {label}: expected a unit vector, got length {norm:.3g}")
+    return x / norm
 
 
 def collision(vehicle: Vehicle, duration: float | None = None, reaction: str = "none",
               event: dict[str, Any] | None = None, material: str = "polycarbonate",
-              where: str = "event", **_: Any) -> Scenario:
+              normal: tuple[float, float, float] | None = None, where: str = "event",
+              **_: Any) -> Scenario:
     """Re-fly a collision that ``wrenchid replay`` found in a log, with another reaction.
 
     The vehicle approaches along the logged approach velocity (``event["onset"]``: position,
     velocity, attitude at the onset) at the logged speed and heading, and meets a plane of
     ``material`` where the isolation put the obstacle (``event["isolation"]``: plane point and
-    normal, world NED); the reference continues 1 m beyond, as in Fig. 12. A floor lies at
-    z = 0 when the onset was at least 0.3 m above it, else 1 m below the onset.
+    normal, world NED; ``normal`` replaces the isolated normal, e.g. with a wall known to be
+    vertical); the reference continues 1 m beyond, as in Fig. 12. A floor lies at z = 0 when
+    the onset was at least 0.3 m above it, else 1 m below the onset.
 
     Raises:
-        ConfigError: an event without an onset state or an isolated plane, or one the vehicle
-            was not flying into.
+        ConfigError: an event without an onset state or an isolated plane, one the vehicle
+            was not flying into, or an onset that is not at the plane.
     """
     from wrenchid.frames import quat_to_matrix
     from wrenchid.sim.reflex import REACTIONS
@@ -314,11 +336,22 @@ def collision(vehicle: Vehicle, duration: float | None = None, reaction: str = "
     if event is None:
         raise ConfigError("collision: expected a replayed event to re-fly (--from, --event)")
     r_k = _vec(event, where, "onset", "position")
-    v = _vec(event, where, "onset", "velocity")
-    q = _vec(event, where, "onset", "attitude", size=4)
+    v = _vec(event, where, "onset", "velocity", limit=100.0)
+    q = _unit(_vec(event, where, "onset", "attitude", size=4, limit=2.0), where, "onset.attitude")
     point = _vec(event, where, "isolation", "plane_point")
-    normal = _vec(event, where, "isolation", "normal")
-    n = normal / max(float(np.linalg.norm(normal)), 1e-12)
+    if normal is None:
+        n = _unit(_vec(event, where, "isolation", "normal", limit=2.0), where, "isolation.normal")
+    else:
+        n = _unit(np.asarray(normal, dtype=float), where, "--normal")
+    # the onset is the first touch: the body origin is within the hull's reach of the plane
+    reach = float(np.max(np.linalg.norm(_hull_points(vehicle), axis=1)))
+    gap = float(n @ (r_k - point))
+    if not -0.02 <= gap <= reach + 0.3:
+        side = "inside the obstacle" if gap < 0 else "away from it"
+        raise ConfigError(
+            f"{where}: the onset position is {abs(gap):.3f} m {side}, measured along the "
+            f"isolated plane's normal; expected the vehicle at the plane, its hull reaching "
+            f"{reach:.3f} m from the body origin")
     speed = float(np.linalg.norm(v))
     into = -float(v @ n)
     if into < 0.05:
