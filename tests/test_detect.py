@@ -166,6 +166,31 @@ def test_takeoff_and_landing_from_the_weight(hummingbird: Vehicle) -> None:
     assert not any(e.kind == "collision" for e in det.events)
 
 
+@pytest.mark.parametrize(("sideways", "landed"), [(0.3, True), (0.9, True), (1.1, False),
+                                                  (2.0, False)])
+def test_a_support_leaning_past_45_degrees_is_not_the_ground(
+        hummingbird: Vehicle, sideways: float, landed: bool) -> None:
+    """A vehicle held up by a wall (pressed against it, friction carrying its weight) feels a
+    force that is mostly horizontal; the ground's is mostly vertical. The weight carried from
+    3 s to 6 s with a horizontal part of ``sideways`` times the vertical one: landed only within
+    45° of the vertical (a ratio up to tan 45° = 1)."""
+    n = 9000
+    t = np.arange(n) * DT
+    w = hummingbird.mass * 9.81
+    ramp = np.clip((t - 3.0) / 0.1, 0, 1) * np.clip((6.0 - t) / 0.1, 0, 1)
+    world = np.zeros((n, 3))
+    world[:, 2] = -w * ramp
+    world[:, 0] = sideways * w * ramp
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    det = detect(synthetic(world), mass=hummingbird.mass, attitude=q)
+    kinds = [e.kind for e in det.events]
+    if landed:
+        assert kinds == ["landing", "takeoff"], kinds
+    else:
+        assert "landing" not in kinds and "takeoff" not in kinds and det.flying.all(), kinds
+        assert "collision" in kinds or "contact" in kinds
+
+
 def test_default_thresholds_follow_the_noise(rng: np.random.Generator) -> None:
     """White noise σ through a 2 Hz high-pass at 1 kHz keeps ~99.5 % of its variance, so
     f_c,i = k σ within 5 %; with the mass given, the floor 0.02 𝓜g applies to quiet data."""

@@ -518,3 +518,24 @@ def test_results_and_logs_moved_together_still_find_the_truth(tmp_path: Path) ->
     a.rename(b)
     found = find_truth(b / "results" / "tl", run)
     assert found is not None and found.resolve() == (b / "logs" / "tl" / "truth.parquet").resolve()
+
+
+@pytest.mark.parametrize(("scenario", "speed"), [("block", 1.0), ("wall", 1.5), ("wall", 3.0)])
+def test_a_vehicle_crashing_against_a_wall_has_not_landed(tmp_path: Path, scenario: str,
+                                                          speed: float) -> None:
+    """Without a reaction the vehicle tips over against the obstacle, which then holds up much
+    of its weight by friction while pushing it sideways: a collision at the first touch, and no
+    landing while it is still a metre above the floor (the lean of the support, more than 45°
+    from the vertical, tells the wall from the ground)."""
+    paths = _simulate(scenario, tmp_path / "crash", reaction="none", speed=speed)
+    res = _replay(paths)
+    tr = _truth(paths)
+    t = tr.t.to_numpy()
+    wall = (tr.contact_plane_name == "wall").to_numpy()
+    first = float(t[np.flatnonzero(wall)[0]])
+    first_ev = res.detection.events[0]
+    assert first_ev.kind == "collision" and abs(first_ev.t_start - first) < 0.02
+    for ev in res.detection.events:
+        if ev.kind == "landing":
+            z = float(np.interp(ev.t_start, t, tr.z.to_numpy()))
+            assert z > -0.3, (ev.t_start, z)  # only a landing near the floor (z = 0)

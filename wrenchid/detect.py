@@ -108,6 +108,9 @@ class DetectorConfig:
         landed_fraction: fraction of the weight the ground must carry to count as landed.
         landed_min_time: shortest landed or flying phase kept (s); shorter ones are merged.
         landed_max_speed: largest vertical speed while landed (m/s), when the velocity is known.
+        landed_max_lean: largest angle (deg) of the external force from the vertical while
+            landed: the ground pushes up, while a wall or an obstacle that holds up a vehicle
+            pushes mostly sideways (friction carries at most μ times the normal force).
         ground_onset_fraction: a landed phase extends, on both sides, while the support force
             exceeds this fraction of the weight (or k_σ times its in-flight noise, if larger):
             its ends are the takeoff and landing times.
@@ -136,6 +139,7 @@ class DetectorConfig:
     landed_fraction: float = 0.3
     landed_min_time: float = 0.3
     landed_max_speed: float = 0.5
+    landed_max_lean: float = 45.0
     ground_onset_fraction: float = 0.05
     aero_speed: float = 0.3
     touchdown_lookback: float = 2.0
@@ -177,6 +181,10 @@ class DetectorConfig:
         g = _positive("ground_onset_fraction", self.ground_onset_fraction,
                       "fraction of the weight")
         _positive("aero_speed", self.aero_speed, "m/s")
+        lean = _positive("landed_max_lean", self.landed_max_lean, "deg")
+        if lean >= 90.0:
+            raise ConfigError(f"detector landed_max_lean: expected an angle below 90 deg, got "
+                              f"{lean}")
         _positive("touchdown_lookback", self.touchdown_lookback, "s", allow_zero=True)
         _positive("touchdown_height", self.touchdown_height, "m")
         if g >= self.landed_fraction:
@@ -233,6 +241,7 @@ class DetectorConfig:
             "floor_fraction": self.floor_fraction, "release_ratio": self.release_ratio,
             "min_separation": self.min_separation, "landed_fraction": self.landed_fraction,
             "landed_min_time": self.landed_min_time, "landed_max_speed": self.landed_max_speed,
+            "landed_max_lean": self.landed_max_lean,
             "ground_onset_fraction": self.ground_onset_fraction,
             "aero_speed": self.aero_speed, "touchdown_lookback": self.touchdown_lookback,
             "touchdown_height": self.touchdown_height, "settle_s": self.settle_s,
@@ -548,10 +557,12 @@ def _fill_short(x: BoolArray, value: bool, min_n: int) -> BoolArray:
 
 
 def _landed_mask(
-    support: FloatArray, weight: float, dt: float, config: DetectorConfig,
-    vz: FloatArray | None, settle_n: int,
+    support: FloatArray, sideways: FloatArray, weight: float, dt: float,
+    config: DetectorConfig, vz: FloatArray | None, settle_n: int,
 ) -> BoolArray:
     landed = support > config.landed_fraction * weight
+    # a support leaning farther from the vertical is a wall holding the vehicle up
+    landed &= sideways <= math.tan(math.radians(config.landed_max_lean)) * support
     if vz is not None:
         landed &= np.abs(vz) <= config.landed_max_speed
     n_min = max(1, round(config.landed_min_time / dt))
@@ -616,8 +627,15 @@ def detect(
         support = -(2.0 * (x_ * z_ - w_ * y_) * force[:, 0]
                     + 2.0 * (y_ * z_ + w_ * x_) * force[:, 1]
                     + (1.0 - 2.0 * (x_ * x_ + y_ * y_)) * force[:, 2])
+        # the horizontal part of R f̂ (N)
+        f_n = (1.0 - 2.0 * (y_ * y_ + z_ * z_)) * force[:, 0] \
+            + 2.0 * (x_ * y_ - w_ * z_) * force[:, 1] + 2.0 * (x_ * z_ + w_ * y_) * force[:, 2]
+        f_e = 2.0 * (x_ * y_ + w_ * z_) * force[:, 0] \
+            + (1.0 - 2.0 * (x_ * x_ + z_ * z_)) * force[:, 1] \
+            + 2.0 * (y_ * z_ - w_ * x_) * force[:, 2]
+        sideways = np.hypot(f_n, f_e)
         vz = None if velocity is None else np.asarray(velocity, dtype=float)[:, 2]
-        core = _landed_mask(support, weight, dt, cfg, vz, settle_n)
+        core = _landed_mask(support, sideways, weight, dt, cfg, vz, settle_n)
         air = ~core & usable
         onset = cfg.ground_onset_fraction * weight
         if air.any():

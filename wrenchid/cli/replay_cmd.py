@@ -32,6 +32,7 @@ DETECTOR_KEYS: dict[str, str] = {
     "landed_fraction": "landed_fraction",
     "landed_time": "landed_min_time",
     "landed_speed": "landed_max_speed",
+    "landed_lean": "landed_max_lean",
     "ground_onset": "ground_onset_fraction",
     "aero_speed": "aero_speed",
     "touchdown_lookback": "touchdown_lookback",
@@ -159,7 +160,8 @@ def register(app: typer.Typer) -> None:
             "--detector", metavar="KEY=VALUE",
             help="Detector setting, repeatable: type (butter|bessel), order, cutoff (Hz), "
             "f_c (N, one or x,y,z), f_k (N), t_k (s), k_sigma, floor, release, separation (s), "
-            "landed_fraction, landed_time (s), landed_speed (m/s), ground_onset, "
+            "landed_fraction, landed_time (s), landed_speed (m/s), landed_lean (deg), "
+            "ground_onset, "
             "aero_speed (m/s), touchdown_lookback (s), touchdown_height (m), settle (s).")] = None,
         topic: TopicOpt = None,
         frame: FrameOpt = "auto",
