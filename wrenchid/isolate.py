@@ -111,6 +111,11 @@ def hull_entry(
     return alpha, point, hit
 
 
+IMPACT_TIME_CONSTANTS = 5.0
+"""A collision is isolated from the samples within this many force-estimator time constants
+(1/K_I,f) of its onset: 0.1 s at K_I,f = 50 s⁻¹."""
+
+
 @dataclass(frozen=True)
 class IsolationConfig:
     """Settings of collision isolation.
@@ -282,8 +287,13 @@ def isolate(
     hp_m = _highpass(m_eq, b, a) if any(e.kind == "collision" for e in targets) else m_eq
     hull = vehicle.hull
     contacts: list[Contact] = []
+    # an impact's force is estimated within a few estimator time constants of its onset; a
+    # collision event can last much longer (a vehicle pressed against the obstacle after it),
+    # and what follows the impact is not the impact's direction or line of action
+    impact_n = max(1, round(IMPACT_TIME_CONSTANTS / float(np.min(est.gains.k_force)) / est.dt))
     for ev in targets:
-        seg = slice(ev.i_start, ev.i_end + 1)
+        end = min(ev.i_end, ev.i_start + impact_n) if ev.kind == "collision" else ev.i_end
+        seg = slice(ev.i_start, end + 1)
         if ev.kind == "collision":
             f, m = hp_f[seg], hp_m[seg]
             threshold = float(np.max(detection.f_c))

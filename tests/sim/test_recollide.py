@@ -59,14 +59,15 @@ def test_the_replay_records_the_onset_state(replayed) -> None:
     assert abs(np.linalg.norm(ev["onset"]["attitude"]) - 1.0) < 1e-6
 
 
-@pytest.mark.parametrize("reaction", ["none", "impedance", "bounce"])
+@pytest.mark.parametrize("reaction", ["none", "bounce", "admittance", "impedance"])
 def test_re_flying_matches_simulating_the_reaction_directly(replayed, reaction: str) -> None:
     """The re-flown event with reaction R against ``simulate wall --reaction R`` at the logged
-    speed: the same outcome (crash or not, contacts), settling within 0.3 s and retreat within
-    0.05 m (measured: 0.01-0.07 s, 0.00-0.01 m over the five reactions). The peak force is
-    lower, 178 N against 224 N: the isolated plane is the force direction, tilted 4.5° from the
-    wall by friction, so two hull vertices touch it first instead of the front face's four;
-    tested within 30 %."""
+    speed: the same outcome (crash, or the number of contacts), settling within 0.3 s and
+    retreat within 0.1 m (measured over logs at 0.3-2 m/s: 0.00-0.18 s, 0.00-0.07 m). The
+    isolated plane is the force direction, which friction tilts 2.7° from the wall here, so
+    two hull vertices meet it first instead of the front face's four and the peak force is
+    lower (180 N against 224 N, tested within 30 %); with the wall's own normal given
+    (``normal``) the impact is the direct run's (within 5 %)."""
     replay_dir, _ = replayed
     hb = load_vehicle(HB_PATH)
     ev = _event(replay_dir)
@@ -76,13 +77,16 @@ def test_re_flying_matches_simulating_the_reaction_directly(replayed, reaction: 
                                    seed=3))
     assert again.crashed == direct.crashed
     assert again.wall_contacts == direct.wall_contacts
-    first = abs(again.peak_force - direct.peak_force) / direct.peak_force
-    assert first < 0.3, (again.peak_force, direct.peak_force)
-    if reaction != "none":
-        assert abs(again.settling_time - direct.settling_time) < 0.3
-        assert abs(again.retreat - direct.retreat) < 0.05
-        assert 0.0 <= again.detection_delay < 0.01
+    assert abs(again.peak_force - direct.peak_force) < 0.3 * direct.peak_force
     assert math.isnan(again.wall_distance)
+    if reaction == "none":
+        return
+    assert abs(again.settling_time - direct.settling_time) < 0.3
+    assert abs(again.retreat - direct.retreat) < 0.1
+    assert 0.0 <= again.detection_delay < 0.01
+    level = wall_outcome(simulate(build("collision", vehicle=hb, reaction=reaction, event=ev,
+                                        normal=(-1.0, 0.0, 0.0)), seed=3))
+    assert abs(level.peak_force - direct.peak_force) < 0.05 * direct.peak_force
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -110,7 +114,7 @@ def test_the_command_and_its_refusals(replayed, tmp_path: Path) -> None:
     assert "expected --from REPLAY_DIR" in refused()
     assert "run.json" in refused("--from", str(tmp_path))
     assert "no such event" in refused("--from", str(replay_dir), "--event", "9")
-    assert "expected a collision, got a landing event" in refused(
+    assert "expected a collision, got a contact event" in refused(
         "--from", str(replay_dir), "--event", "2")
     assert "--material: expected one of polycarbonate, polystyrene" in refused(
         "--from", str(replay_dir), "--material", "glass")

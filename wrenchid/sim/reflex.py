@@ -56,7 +56,8 @@ from wrenchid.sim.control import (
 from wrenchid.sim.interface import ControlInput, Controller, ControlOutput
 from wrenchid.vehicle import Vehicle
 
-__all__ = ["REACTIONS", "Reflex", "ReflexConfig", "reflex_controller"]
+__all__ = ["FIG12_MASS", "REACTIONS", "Reflex", "ReflexConfig", "fig12_admittance",
+           "fig12_impedance", "reflex_controller"]
 
 REACTIONS = ("none", "stop", "bounce", "admittance", "impedance")
 """The reaction names, as accepted by ``wrenchid simulate wall --reaction``."""
@@ -67,22 +68,33 @@ SPEED_FILTER = 0.1
 """Time constant (s) of the low-pass on the measured velocity used by the settle test."""
 
 
-def _default_admittance() -> Admittance:
-    # Fig. 12: m_v = 0.25 kg, d_v,x = 3 N·s/m; z keeps a spring so the altitude is held
-    mv = 0.25
+FIG12_MASS = 0.55
+"""Mass (kg) of the vehicle the Fig. 12 reflex values are for (the Hummingbird)."""
+
+
+def fig12_admittance(mass: float = FIG12_MASS) -> Admittance:
+    """The Fig. 12 admittance reflex (43) for a vehicle of ``mass`` (kg)."""
+    # Fig. 12: m_v = 0.25 kg, d_v,x = 3 N·s/m for 0.55 kg; z keeps a spring so the altitude is
+    # held. Other masses scale m_v and d_v alike: M/M_v and M_v/D_v stay those of the figure.
+    mv = 0.25 * mass / FIG12_MASS
+    dv = 3.0 * mass / FIG12_MASS
     return Admittance(
         mass=mv,
-        damping=(3.0, 3.0, 3.0),
+        damping=(dv, dv, dv),
         stiffness=(0.0, 0.0, mv * _TABLE_III.stiffness[2]),
     )
 
 
-def _default_impedance() -> Impedance:
-    # Fig. 12: m_v = 0.25 kg, d_v,x = 0.25 N·s/m; z tracks with the Table III gains
-    mv = 0.25
+def fig12_impedance(mass: float = FIG12_MASS, damping: float = 0.25) -> Impedance:
+    """The Fig. 12 impedance reflex (44) for ``mass`` (kg); ``damping`` d_v (N·s/m) is for
+    0.55 kg and scales likewise."""
+    # Fig. 12: m_v = 0.25 kg, d_v,x = 0.25 N·s/m for 0.55 kg; z tracks with the Table III
+    # gains; other masses scale m_v and d_v alike
+    mv = 0.25 * mass / FIG12_MASS
+    dv = damping * mass / FIG12_MASS
     return Impedance(
         virtual_mass=mv,
-        damping=(0.25, 0.25, mv * _TABLE_III.damping[2]),
+        damping=(dv, dv, mv * _TABLE_III.damping[2]),
         stiffness=(0.0, 0.0, mv * _TABLE_III.stiffness[2]),
     )
 
@@ -114,8 +126,8 @@ class ReflexConfig:
     bounce_distance: float = 0.5
     amplification: Vec3 = (1.0, 1.0, 1.0)
     force_limit: float | None = None
-    admittance: Admittance = field(default_factory=_default_admittance)
-    impedance: Impedance = field(default_factory=_default_impedance)
+    admittance: Admittance = field(default_factory=fig12_admittance)
+    impedance: Impedance = field(default_factory=fig12_impedance)
     settle_speed: float = 0.05
     settle_radius: float = 0.05
     settle_time: float = 1.0
@@ -371,6 +383,10 @@ def reflex_controller(
 ) -> Reflex:
     """A :class:`Reflex` for ``reaction`` (one of :data:`REACTIONS`) with the Fig. 12 defaults.
 
+    The Fig. 12 virtual systems (M_v = 0.25 kg; D_v = 3 N·s/m admittance, 0.25 N·s/m
+    impedance) are the 0.55 kg Hummingbird's; for another vehicle M_v and D_v scale with its
+    mass, which keeps M/M_v and the time constant M_v/D_v of the figure.
+
     Args:
         vehicle: the vehicle.
         reaction: none, stop, bounce, admittance or impedance.
@@ -387,5 +403,8 @@ def reflex_controller(
             f"reflex settings: expected some of {', '.join(sorted(known - {'reaction'}))}, "
             f"got {', '.join(unknown)}"
         )
+    # the Fig. 12 virtual systems are for the 0.55 kg Hummingbird: scaled to this vehicle
+    settings.setdefault("admittance", fig12_admittance(vehicle.mass))
+    settings.setdefault("impedance", fig12_impedance(vehicle.mass))
     config = ReflexConfig(reaction=reaction, **settings)  # type: ignore[arg-type]
     return Reflex(vehicle, config, base=base)

@@ -261,17 +261,11 @@ def block(vehicle: Vehicle, duration: float | None = None, reaction: str = "none
     """Fig. 18: the Fig. 12 flight into a polystyrene block, with the experiment's heavily
     filtered estimate (K_I = 3 s⁻¹ force, 12 s⁻¹ torque), its collision threshold (0.6 N on
     the 0.55 kg vehicle, scaled with the weight) and its impedance reflex (d_v = 0.5 N·s/m)."""
-    from wrenchid.sim.control import Impedance, Tracking
+    from wrenchid.sim.reflex import fig12_impedance
 
-    table_iii = Tracking()
-    mv = 0.25
     settings: dict[str, Any] = {}
     if reaction == "impedance":
-        settings["impedance"] = Impedance(
-            virtual_mass=mv,
-            damping=(FIG18_DAMPING, FIG18_DAMPING, mv * table_iii.damping[2]),
-            stiffness=(0.0, 0.0, mv * table_iii.stiffness[2]),
-        )
+        settings["impedance"] = fig12_impedance(vehicle.mass, FIG18_DAMPING)
     return _collide(vehicle, "block", POLYSTYRENE, duration, reaction, speed, wall_x,
                     settings=settings,
                     common=_common(vehicle, FIG18_FORCE_GAIN, FIG18_TORQUE_GAIN,
