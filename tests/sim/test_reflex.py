@@ -259,3 +259,44 @@ def test_multi_collision_bounces_resume_and_rearm(hb: Vehicle) -> None:
     for h in hits:
         k = h + round(0.5 / r.dt)
         assert not np.any(plane[k:k + round(0.5 / r.dt)] == wall)
+
+
+def test_the_fig12_virtual_systems_scale_with_the_vehicle_mass() -> None:
+    """The Fig. 12 values are for 0.55 kg; a vehicle of another mass gets M_v and D_v scaled
+    alike, so μ = M/M_v and M_v/D_v (the figure's dynamics) are kept."""
+    from wrenchid.sim.reflex import fig12_admittance, fig12_impedance
+
+    imp, adm = fig12_impedance(), fig12_admittance()
+    assert imp.virtual_mass == 0.25 and imp.damping[0] == 0.25
+    assert adm.mass == 0.25 and adm.damping[0] == 3.0
+    big = fig12_impedance(2.2)
+    assert big.virtual_mass == pytest.approx(1.0) and big.damping[0] == pytest.approx(1.0)
+    assert fig12_admittance(2.2).damping[0] == pytest.approx(12.0)
+    hexa = load_vehicle(HB_PATH.parent / "coaxial_hexacopter.yaml")
+    r = reflex_controller(hexa, "impedance")
+    assert r.config.impedance.virtual_mass == pytest.approx(0.25 * hexa.mass / 0.55)
+
+
+@pytest.mark.parametrize("name", ["coaxial_hexacopter", "crazyflie21_brushless"])
+def test_other_vehicles_get_the_figure_s_reflexes(name: str) -> None:
+    """The 2.4 kg hexacopter and the 45 g Crazyflie into the Fig. 18 block with the impedance
+    reflex: one touch, upright, at rest within the run, retreating about as far as the
+    Hummingbird (1.1 m there). With the Hummingbird's absolute M_v = 0.25 kg the hexacopter
+    had tilted 37° and was still moving 4 m out; the Crazyflie had hit the block 6 times."""
+    from wrenchid.sim.physics import OUT
+    from wrenchid.sim.runner import simulate
+    from wrenchid.sim.scenarios import build
+
+    v = load_vehicle(HB_PATH.parent / f"{name}.yaml")
+    r = simulate(build("block", vehicle=v, reaction="impedance"), seed=1)
+    plane = r.out[:, OUT.PLANE].astype(int)
+    block = next(i for i, p in enumerate(r.scenario.planes) if p.name != "floor")
+    on = np.flatnonzero(plane == block)
+    assert on.size and np.all(np.diff(on) <= round(0.05 / r.dt))  # one contact episode
+    q = r.state[on[0]:, 6:10]
+    tilt = np.degrees(np.arccos(np.clip(1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1, 1)))
+    assert tilt.max() < 20.0
+    x = r.state[:, 0]
+    retreat = x[on[0]] - x[on[0]:].min()
+    assert 0.7 < retreat < 1.5
+    assert np.linalg.norm(r.state[-1, 3:6]) < 0.05
