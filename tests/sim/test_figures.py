@@ -392,20 +392,32 @@ def test_fig12_reaction_specifics(fig12: dict[str, WallOutcome]) -> None:
         assert fig12[rx].wall_distance > 0.05, rx
 
 
-def test_fig12_force_amplification_settles_fastest(fig12: dict[str, WallOutcome]) -> None:
-    # the interaction-control reflexes react much faster than the trajectory-based ones
-    # (measured over seeds 1-4: 1.7-1.8 s against 2.9-3.0 s for bounce and 5.3-6.9 s for stop)
-    for fast in ("admittance", "impedance"):
-        for slow in ("stop", "bounce"):
-            assert fig12[fast].settling_time < 0.75 * fig12[slow].settling_time, (fast, slow)
-    # impedance and admittance amplification settle within 0.2 s of each other here (measured
-    # 1.76-1.78 s and 1.68-1.70 s over seeds 1-4), and impedance is the smoother of the two: it
-    # gives way to the collision instead of braking against it (measured max tilt 8.5-9.0° vs
-    # 13.8-13.9°, altitude excursion 0.008 m vs 0.047-0.051 m)
+def test_fig12_impedance_amplification_settles_fastest(fig12: dict[str, WallOutcome]) -> None:
+    """Eqs. (43) and (44) as printed (no saturation; Fig. 12 gives no level): impedance
+    amplification settles first, then admittance, bounce and stop. Measured over seeds 1-4:
+    impedance 1.78-1.80 s, admittance 2.49-2.52 s, bounce 2.91-3.00 s, stop 5.31-6.93 s.
+    Impedance is also the smoother (max tilt 9.4-9.7° against 17.9-18.2°, a sixth of the
+    altitude excursion): it gives way to the collision instead of braking against it."""
+    t = {rx: fig12[rx].settling_time for rx in REACTIONS[1:]}
+    assert t["impedance"] < 0.8 * t["admittance"], t
+    assert t["admittance"] < t["bounce"] < t["stop"], t
+    assert t["impedance"] < 0.65 * t["bounce"], t
     imp, adm = fig12["impedance"], fig12["admittance"]
-    assert abs(imp.settling_time - adm.settling_time) < 0.2
-    assert imp.max_tilt < 0.85 * adm.max_tilt
-    assert imp.altitude_excursion < adm.altitude_excursion
+    assert imp.max_tilt < 0.7 * adm.max_tilt
+    assert imp.altitude_excursion < 0.5 * adm.altitude_excursion
+
+
+def test_fig12_order_with_a_saturated_amplification() -> None:
+    """The order of the two amplification reflexes depends on where ‖K_r f̂_e‖ is saturated:
+    at the weight (the library's default elsewhere) admittance comes to rest 0.06 s before
+    impedance (measured 1.70 s against 1.76 s); at half the weight or twice it, impedance
+    leads again (1.72 against 1.80 s, 1.77 against 2.10 s)."""
+    sweep = force_limit_sweep((0.5, 1.0, 2.0))
+    adm, imp = sweep[1.0]
+    assert 0.0 < imp.settling_time - adm.settling_time < 0.15
+    for frac in (0.5, 2.0):
+        adm, imp = sweep[frac]
+        assert imp.settling_time < adm.settling_time, frac
 
 
 # ---- Fig. 18: the polystyrene-block experiment, simulated --------------------------------------
@@ -492,13 +504,29 @@ def impedance_damping_sweep(dampings: tuple[float, ...], seed: int = 1) -> dict[
         imp = Impedance(virtual_mass=mv, damping=(dv, dv, mv * _TABLE_III.damping[2]),
                         stiffness=(0.0, 0.0, mv * _TABLE_III.stiffness[2]))
         sc = build("wall", vehicle=hb, reaction="impedance")
-        sc = replace(sc, controller=_reflex("impedance", impedance=imp))
+        sc = replace(sc, controller=_reflex("impedance", impedance=imp, force_limit=math.inf))
         out[dv] = wall_outcome(simulate(sc, seed=seed))
     return out
 
 
+def force_limit_sweep(fractions: tuple[float, ...], seed: int = 1
+                      ) -> dict[float, tuple[WallOutcome, WallOutcome]]:
+    """Fig. 12's admittance and impedance reflexes with ‖K_r f̂_e‖ saturated at fractions of the
+    weight (0: none), for docs/control.md."""
+    hb = load_vehicle(HB_PATH)
+    w = hb.mass * 9.81
+    out = {}
+    for frac in fractions:
+        lim = frac * w if frac > 0 else None
+        adm, imp = (wall_outcome(simulate(build("wall", vehicle=hb, reaction=rx,
+                                                force_limit=lim), seed=seed))
+                    for rx in ("admittance", "impedance"))
+        out[frac] = (adm, imp)
+    return out
+
+
 if __name__ == "__main__":
-    # python tests/sim/test_figures.py [--fig18 | --damping] [SEEDS...]
+    # python tests/sim/test_figures.py [--fig18 | --damping | --saturation] [SEEDS...]
     args = sys.argv[1:]
     mode = args.pop(0) if args and args[0].startswith("--") else "--fig12"
     seeds = [int(a) for a in args] or [1]
@@ -507,6 +535,14 @@ if __name__ == "__main__":
             for v in (0.5, 1.0):
                 print(f"seed {s}, {v:g} m/s")
                 print(fig18_table(fig18_outcomes(s, v, (*FIG18_REACTIONS, "admittance"))))
+        elif mode == "--saturation":
+            print(f"seed {s}")
+            print("| saturation of ‖K_r f̂_e‖ | admittance settling (s) | impedance settling (s) |")
+            print("|---|---|---|")
+            for frac, (adm, imp) in force_limit_sweep((0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 4.0, 0.0),
+                                                      s).items():
+                label = f"{frac:g} 𝓜g" if frac > 0 else "none"
+                print(f"| {label} | {adm.settling_time:.2f} | {imp.settling_time:.2f} |")
         elif mode == "--damping":
             print(f"seed {s}")
             print("| d_v (N·s/m) | settling time (s) | retreat (m) | max tilt (°) |")

@@ -63,7 +63,7 @@ def test_the_replay_records_the_onset_state(replayed) -> None:
 def test_re_flying_matches_simulating_the_reaction_directly(replayed, reaction: str) -> None:
     """The re-flown event with reaction R against ``simulate wall --reaction R`` at the logged
     speed: the same outcome (crash, or the number of contacts), settling within 0.3 s and
-    retreat within 0.1 m (measured over logs at 0.3-2 m/s: 0.00-0.18 s, 0.00-0.07 m). The
+    retreat within 0.1 m (measured over logs at 0.3-2 m/s: 0.00-0.18 s, 0.00-0.10 m). The
     isolated plane is the force direction, which friction tilts 2.7° from the wall here, so
     two hull vertices meet it first instead of the front face's four and the peak force is
     lower (180 N against 224 N, tested within 30 %); with the wall's own normal given

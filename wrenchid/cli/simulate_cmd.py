@@ -99,6 +99,12 @@ def register(app: typer.Typer) -> None:
             float | None,
             typer.Option("--speed", help="wall, block: impact speed (m/s), default 1."),
         ] = None,
+        force_limit: Annotated[
+            float | None,
+            typer.Option("--force-limit", help="wall, block, collision: saturate the amplified "
+                         "force of the admittance and impedance reflexes at this many N "
+                         "(default: none, eqs. (43) and (44) as printed)."),
+        ] = None,
         virtual_mass: Annotated[
             float | None, typer.Option("--virtual-mass", help="load: M_v (kg), default 0.25.")
         ] = None,
@@ -158,6 +164,7 @@ def register(app: typer.Typer) -> None:
         options: dict[str, object] = {}
         for name, value, allowed in (("reaction", reaction, "wall block collision"),
                                      ("speed", speed, "wall block"),
+                                     ("force_limit", force_limit, "wall block collision"),
                                      ("virtual_mass", virtual_mass, "load"),
                                      ("load_mass", load_mass, "load"),
                                      ("from", source, "collision"),

@@ -108,7 +108,8 @@ class ReflexConfig:
         trigger: ``cd`` (high-pass detector (40), robust under wind) or ``cd0`` (threshold (41)).
         bounce_distance: δ_c (m) of the equilibrium bounce.
         amplification: (3,) K_r (world x, y, z) of (43)/(44).
-        force_limit: saturation of ‖K_r f̂_e‖ (N); None is the vehicle's weight 𝓜 g.
+        force_limit: saturation of ‖K_r f̂_e‖ (N); None is the vehicle's weight 𝓜 g, ``inf``
+            no saturation (eqs. (43), (44) as printed; the Fig. 12 scenarios' default).
         admittance: virtual system of the admittance reflex (43); default Fig. 12
             (M_v = 0.25 kg, D_v = 3 N·s/m in x, y; z held by a spring of M_v K1_z).
         impedance: impedance of the impedance reflex (44); default Fig. 12

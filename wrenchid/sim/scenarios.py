@@ -237,10 +237,30 @@ def hover(vehicle: Vehicle, duration: float | None = None, **_: Any) -> Scenario
     )
 
 
+def _limit(force_limit: float | None) -> dict[str, Any]:
+    """The reflex setting for ``force_limit`` (N): None is the paper's equations (43), (44) as
+    printed, without saturation; a number saturates ‖K_r f̂_e‖ there."""
+    if force_limit is None:
+        return {"force_limit": math.inf}
+    if not (isinstance(force_limit, int | float) and math.isfinite(force_limit)
+            and force_limit > 0):
+        raise ConfigError(f"--force-limit: expected a positive force (N), got {force_limit!r}")
+    return {"force_limit": float(force_limit)}
+
+
+def _limit_value(limit: float | None) -> float | None:
+    """The force limit for scenario.json: None when there is none."""
+    return None if limit is None or not math.isfinite(limit) else float(limit)
+
+
 def wall(vehicle: Vehicle, duration: float | None = None, reaction: str = "none",
-         speed: float = 1.0, wall_x: float = 1.0, **_: Any) -> Scenario:
-    """Fig. 12: fly at ``speed`` into a polycarbonate wall at x = ``wall_x`` and react."""
-    return _collide(vehicle, "wall", POLYCARBONATE, duration, reaction, speed, wall_x)
+         speed: float = 1.0, wall_x: float = 1.0, force_limit: float | None = None,
+         **_: Any) -> Scenario:
+    """Fig. 12: fly at ``speed`` into a polycarbonate wall at x = ``wall_x`` and react; the
+    amplification reflexes saturate ‖K_r f̂_e‖ at ``force_limit`` (N), not at all by default
+    (the figure gives no level)."""
+    return _collide(vehicle, "wall", POLYCARBONATE, duration, reaction, speed, wall_x,
+                    settings=_limit(force_limit))
 
 
 FIG18_FORCE_GAIN = 3.0
@@ -257,13 +277,14 @@ FIG18_DAMPING = 0.5
 
 
 def block(vehicle: Vehicle, duration: float | None = None, reaction: str = "none",
-          speed: float = 1.0, wall_x: float = 1.0, **_: Any) -> Scenario:
+          speed: float = 1.0, wall_x: float = 1.0, force_limit: float | None = None,
+          **_: Any) -> Scenario:
     """Fig. 18: the Fig. 12 flight into a polystyrene block, with the experiment's heavily
     filtered estimate (K_I = 3 s⁻¹ force, 12 s⁻¹ torque), its collision threshold (0.6 N on
     the 0.55 kg vehicle, scaled with the weight) and its impedance reflex (d_v = 0.5 N·s/m)."""
     from wrenchid.sim.reflex import fig12_impedance
 
-    settings: dict[str, Any] = {}
+    settings: dict[str, Any] = _limit(force_limit)
     if reaction == "impedance":
         settings["impedance"] = fig12_impedance(vehicle.mass, FIG18_DAMPING)
     return _collide(vehicle, "block", POLYSTYRENE, duration, reaction, speed, wall_x,
@@ -306,7 +327,7 @@ def _unit(x: FloatArray, where: str, label: str) -> FloatArray:
 def collision(vehicle: Vehicle, duration: float | None = None, reaction: str = "none",
               event: dict[str, Any] | None = None, material: str = "polycarbonate",
               normal: tuple[float, float, float] | None = None, where: str = "event",
-              **_: Any) -> Scenario:
+              force_limit: float | None = None, **_: Any) -> Scenario:
     """Re-fly a collision that ``wrenchid replay`` found in a log, with another reaction.
 
     The vehicle approaches along the logged approach velocity (``event["onset"]``: position,
@@ -390,12 +411,14 @@ def collision(vehicle: Vehicle, duration: float | None = None, reaction: str = "
                     f"reaction {reaction}",
         vehicle=vehicle, duration=duration or t_wall + 7.0,
         planes=(Plane.floor(z_floor), Plane.make(point, n, MATERIALS[material], "obstacle")),
-        position=at(start), yaw=yaw, reference=traj, controller=_reflex(reaction),
+        position=at(start), yaw=yaw, reference=traj,
+        controller=_reflex(reaction, **_limit(force_limit)),
         metadata={"reaction": reaction, "speed": speed, "material": material,
                   "source_event": where, "onset_position": r_k.tolist(),
                   "approach_velocity": v.tolist(), "plane_point": point.tolist(),
                   "plane_normal": n.tolist(), "floor_z": z_floor,
-                  "reference_contact_time": t_wall},
+                  "reference_contact_time": t_wall,
+                  "force_limit": _limit_value(_limit(force_limit)["force_limit"])},
         **_common(vehicle),
     )
 
@@ -431,7 +454,8 @@ def _collide(vehicle: Vehicle, name: str, material: ContactMaterial, duration: f
         planes=(Plane.floor(), Plane.wall_x(wall_x, material)),
         position=(x0, 0.0, -1.0), reference=traj, controller=_reflex(reaction, **(settings or {})),
         metadata={"reaction": reaction, "speed": speed, "wall_x": wall_x,
-                  "reference_contact_time": t_wall},
+                  "reference_contact_time": t_wall,
+                  "force_limit": _limit_value((settings or {}).get("force_limit"))},
         **(common if common is not None else _common(vehicle)),
     )
 
