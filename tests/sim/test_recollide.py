@@ -170,6 +170,8 @@ def _edited(replay_dir: Path, tmp: Path, edit) -> Path:
      "onset.velocity: expected numbers of at most 100 in magnitude"),
     (lambda e, r: r.pop("vehicle"), "vehicle: missing; give the vehicle with --vehicle"),
     (lambda e, r: e.pop("onset"), "the replay has no onset state"),
+    (lambda e, r: e.update(kind="contact"), "the replay found no collision to re-fly (its events: "
+                                            "contact)"),
 ])
 def test_inconsistent_events_are_refused(replayed, tmp_path: Path, edit, needle: str) -> None:
     replay_dir, _ = replayed
@@ -196,6 +198,9 @@ def test_vehicle_and_normal_options(replayed, tmp_path: Path) -> None:
     r = run("simulate", "collision", "--from", str(d), "--vehicle", str(HB_PATH),
             "--normal=-1,0", "-o", str(tmp_path / "z"))
     assert r.returncode == 2 and "--normal: expected three numbers X,Y,Z" in r.stderr
+    r = run("simulate", "collision", "--from", str(d), "--vehicle", str(HB_PATH),
+            "--normal=0,0,0", "-o", str(tmp_path / "z"))
+    assert r.returncode == 2 and "--normal: expected a non-zero vector" in r.stderr
 
 
 def test_the_approach_velocity_from_positions_alone(replayed) -> None:

@@ -66,11 +66,12 @@ def _iso(ns: int) -> str:
 _HELP = """Simulate SCENARIO and write DIR/log.* (mcap, bag, ROS 2 bag or CSV), truth.parquet,
 vehicle.yaml and scenario.json.
 
-Scenarios: hover, wall (Fig. 12; --reaction, --speed), block (Fig. 18: a polystyrene block,
-heavily filtered estimate; --reaction, --speed), collision (a collision found by wrenchid replay,
-re-flown with another reaction; --from REPLAY_DIR, --event ID, --reaction, --material),
-multi-collision (Fig. 20), load (Fig. 17; --virtual-mass, --load-mass), wind-wall,
-takeoff-landing, ft-stand (Table IV on a F/T sensor), excitation (identification flight).
+Scenarios: hover, wall (Fig. 12; --reaction, --speed, --force-limit), block (Fig. 18: a
+polystyrene block, heavily filtered estimate; --reaction, --speed, --force-limit), collision (a
+collision found by wrenchid replay, re-flown with another reaction; --from REPLAY_DIR, --event ID,
+--reaction, --material, --normal, --force-limit, --vehicle), multi-collision (Fig. 20), load
+(Fig. 17; --virtual-mass, --load-mass), wind-wall, takeoff-landing, ft-stand (Table IV on a F/T
+sensor), excitation (identification flight).
 Stamps count from --start-time (default 2017-12-14T00:00:00Z)."""
 
 
@@ -84,7 +85,8 @@ def register(app: typer.Typer) -> None:
         vehicle: Annotated[
             Path | None,
             typer.Option("--vehicle", "-v", help="Vehicle file (default: the scenario's bundled "
-                         "vehicle, Table III Hummingbird or Table IV hexacopter)."),
+                         "vehicle, Table III Hummingbird or Table IV hexacopter; for collision "
+                         "the replay's)."),
         ] = None,
         seed: Annotated[int, typer.Option("--seed", help="Seed of every random draw.")] = 0,
         fmt: Annotated[
@@ -92,8 +94,8 @@ def register(app: typer.Typer) -> None:
         ] = "mcap",
         reaction: Annotated[
             str | None,
-            typer.Option("--reaction", help="wall, block, collision: none, stop, bounce, "
-                                            "admittance or impedance."),
+            typer.Option("--reaction", help="wall, block, collision: none (default), stop, "
+                                            "bounce, admittance or impedance."),
         ] = None,
         speed: Annotated[
             float | None,
@@ -276,8 +278,12 @@ def replayed_event(directory: Path, event_id: int | None, with_vehicle: bool = T
         raise ConfigError(f"{run_path}: events: expected a list of replayed events")
     if event_id is None:
         cands = [e for e in events if isinstance(e, dict) and e.get("kind") == "collision"]
-        if len(cands) != 1:
-            ids = ", ".join(str(e.get("id")) for e in cands) or "none"
+        if not cands:
+            kinds = sorted({str(e.get("kind")) for e in events if isinstance(e, dict)})
+            raise ConfigError(f"{run_path}: the replay found no collision to re-fly (its "
+                              f"events: {', '.join(kinds) or 'none'})")
+        if len(cands) > 1:
+            ids = ", ".join(str(e.get("id")) for e in cands)
             raise ConfigError(f"{run_path}: expected one collision to re-fly, found "
                               f"{len(cands)} (ids: {ids}); choose one with --event ID")
         ev = cands[0]

@@ -317,7 +317,8 @@ def _vec(event: dict[str, Any], where: str, *keys: str, size: int = 3,
 
 
 def _unit(x: FloatArray, where: str, label: str) -> FloatArray:
-    """``x`` normalised; it must be a unit vector already, up to a factor of two."""
+    """``x`` normalised; from a run.json it must be a unit vector already, up to a factor of
+    two (a length outside 0.5-2 is not one that was normalised and rounded)."""
     norm = float(np.linalg.norm(x))
     if not 0.5 <= norm <= 2.0:
         raise ConfigError(f"{where}: {label}: expected a unit vector, got length {norm:.3g}")
@@ -356,8 +357,12 @@ def collision(vehicle: Vehicle, duration: float | None = None, reaction: str = "
     point = _vec(event, where, "isolation", "plane_point")
     if normal is None:
         n = _unit(_vec(event, where, "isolation", "normal", limit=2.0), where, "isolation.normal")
-    else:
-        n = _unit(np.asarray(normal, dtype=float), where, "--normal")
+    else:  # the user's own normal: any non-zero length
+        given = np.asarray(normal, dtype=float)
+        length = float(np.linalg.norm(given))
+        if not (math.isfinite(length) and length > 1e-9):
+            raise ConfigError(f"--normal: expected a non-zero vector, got {list(normal)}")
+        n = given / length
     # the onset is the first touch: the body origin is within the hull's reach of the plane
     reach = float(np.max(np.linalg.norm(_hull_points(vehicle), axis=1)))
     gap = float(n @ (r_k - point))
