@@ -67,6 +67,7 @@ __all__ = [
     "CONTACT_COURANT",
     "OUT",
     "Physics",
+    "contact_points",
     "motor_current",
     "peak_motor_torque",
     "state_size",
@@ -577,6 +578,14 @@ def _motor_constants(vehicle: Vehicle, purpose: str) -> tuple[FloatArray, FloatA
     return k0, k1
 
 
+def contact_points(vehicle: Vehicle) -> FloatArray:
+    """(k, 3) the body points that touch planes (m, body FRD): the hull's vertices, or the rotor
+    centres and the body origin for a vehicle without a hull."""
+    if vehicle.hull is not None:
+        return np.asarray(vehicle.hull.vertices, dtype=float)
+    return np.vstack([vehicle.positions, np.zeros((1, 3))])
+
+
 def peak_motor_torque(vehicle: Vehicle) -> FloatArray:
     """(N,) largest |Q| the current model (8) can produce (N·m): ``K_q0² / (4 |K_q1|)`` for
     K_q1 < 0, unlimited (inf) otherwise or without K_q0."""
@@ -704,10 +713,7 @@ class Physics:
             par[_P_DRAG:_P_DRAG + 3] = vehicle.drag
         par[_P_FIXED] = 1.0 if fixed else 0.0
         par[_P_COARSE] = max(1, int(coarse_steps))
-        if vehicle.hull is not None:
-            hull = np.ascontiguousarray(vehicle.hull.vertices, dtype=float)
-        else:
-            hull = np.vstack([vehicle.positions, np.zeros((1, 3))])
+        hull = np.ascontiguousarray(contact_points(vehicle))
         par[_P_RMAX] = float(np.max(np.linalg.norm(hull, axis=1)))
         par[_P_MINV] = 1.0 / vehicle.mass
         par[_P_IMIN_INV] = 1.0 / float(np.linalg.eigvalsh(

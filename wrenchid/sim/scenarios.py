@@ -46,6 +46,7 @@ from wrenchid.frames import GRAVITY
 from wrenchid.sim.contact import FLOOR, POLYCARBONATE, POLYSTYRENE, ContactMaterial, Plane
 from wrenchid.sim.forces import AppliedForce
 from wrenchid.sim.interface import ControlInput, Controller, ControlOutput
+from wrenchid.sim.physics import contact_points
 from wrenchid.sim.runner import Scenario
 from wrenchid.sim.sensors import SensorSuite
 from wrenchid.sim.trajectory import Trajectory, Waypoint
@@ -193,13 +194,6 @@ def _half_height(vehicle: Vehicle) -> float:
     if vehicle.hull is None:
         return 0.0
     return float(np.max(vehicle.hull.vertices[:, 2]))
-
-
-def _hull_points(vehicle: Vehicle) -> FloatArray:
-    """The points that touch planes: the hull's vertices, else the rotor centres and origin."""
-    if vehicle.hull is not None:
-        return np.asarray(vehicle.hull.vertices, dtype=float)
-    return np.vstack([vehicle.positions, np.zeros((1, 3))])
 
 
 def _front(vehicle: Vehicle) -> float:
@@ -364,7 +358,7 @@ def collision(vehicle: Vehicle, duration: float | None = None, reaction: str = "
             raise ConfigError(f"--normal: expected a non-zero vector, got {list(normal)}")
         n = given / length
     # the onset is the first touch: the body origin is within the hull's reach of the plane
-    reach = float(np.max(np.linalg.norm(_hull_points(vehicle), axis=1)))
+    reach = float(np.max(np.linalg.norm(contact_points(vehicle), axis=1)))
     gap = float(n @ (r_k - point))
     if not -0.02 <= gap <= reach + 0.3:
         side = "inside the obstacle" if gap < 0 else "away from it"
@@ -395,37 +389,49 @@ def collision(vehicle: Vehicle, duration: float | None = None, reaction: str = "
     if length < 1.5:
         raise ConfigError(f"{where}: the approach climbs too steeply to re-fly above the floor "
                           f"({length:.2f} m of approach, at least 1.5 m needed)")
-    cruise = length - 1.0
-    start = r_k - d * length
-    t_cruise = 1.0 + 2.0 / speed
-    t_wall = t_cruise + cruise / speed
-
-    def at(x: FloatArray) -> tuple[float, float, float]:
-        return float(x[0]), float(x[1]), float(x[2])
-
-    vel = at(v)
-    traj = Trajectory.of([
-        Waypoint(1.0, at(start), yaw=yaw),
-        Waypoint(t_cruise, at(start + d), vel, yaw),
-        Waypoint(t_wall + 1.0 / speed, at(r_k + d), vel, yaw),
-        Waypoint(t_wall + 1.0 / speed + 1.0, at(r_k + d * (1.0 + speed / 2.0)), yaw=yaw),
-    ])
+    traj, start, t_wall = _approach(r_k, d, speed, yaw, length)
+    limit = _limit(force_limit)
     return Scenario(
         name="collision",
         description=f"{where} re-flown at {speed:.2f} m/s into a {material} plane, "
                     f"reaction {reaction}",
         vehicle=vehicle, duration=duration or t_wall + 7.0,
         planes=(Plane.floor(z_floor), Plane.make(point, n, MATERIALS[material], "obstacle")),
-        position=at(start), yaw=yaw, reference=traj,
-        controller=_reflex(reaction, **_limit(force_limit)),
+        position=start, yaw=yaw, reference=traj, controller=_reflex(reaction, **limit),
         metadata={"reaction": reaction, "speed": speed, "material": material,
                   "source_event": where, "onset_position": r_k.tolist(),
                   "approach_velocity": v.tolist(), "plane_point": point.tolist(),
                   "plane_normal": n.tolist(), "floor_z": z_floor,
                   "reference_contact_time": t_wall,
-                  "force_limit": _limit_value(_limit(force_limit)["force_limit"])},
+                  "force_limit": _limit_value(limit["force_limit"])},
         **_common(vehicle),
     )
+
+
+def _approach(r_k: FloatArray, d: FloatArray, speed: float, yaw: float = 0.0,
+              length: float = 4.0) -> tuple[Trajectory, tuple[float, float, float], float]:
+    """The reference of a flight into an obstacle: from ``length`` m back along the unit
+    direction ``d`` it accelerates over 1 m to ``speed`` and cruises (the Table III cascade
+    needs a few seconds to settle on the speed) through ``r_k``, the body origin at the first
+    touch, then continues 1 m beyond and stops, as in Fig. 12.
+
+    Returns:
+        The trajectory, its start (m, NED) and the time it passes ``r_k`` (s).
+    """
+    def at(x: FloatArray) -> tuple[float, float, float]:
+        return float(x[0]), float(x[1]), float(x[2])
+
+    start = r_k - d * length
+    t_cruise = 1.0 + 2.0 / speed
+    t_wall = t_cruise + (length - 1.0) / speed
+    vel = at(d * speed)
+    traj = Trajectory.of([
+        Waypoint(1.0, at(start), yaw=yaw),
+        Waypoint(t_cruise, at(start + d), vel, yaw),
+        Waypoint(t_wall + 1.0 / speed, at(r_k + d), vel, yaw),
+        Waypoint(t_wall + 1.0 / speed + 1.0, at(r_k + d * (1.0 + speed / 2.0)), yaw=yaw),
+    ])
+    return traj, at(start), t_wall
 
 
 def _collide(vehicle: Vehicle, name: str, material: ContactMaterial, duration: float | None,
@@ -438,26 +444,15 @@ def _collide(vehicle: Vehicle, name: str, material: ContactMaterial, duration: f
         raise ConfigError(f"--reaction: expected one of {', '.join(REACTIONS)}, got {reaction!r}")
     if not 0.05 <= speed <= 5.0:
         raise ConfigError(f"--speed: expected an impact speed from 0.05 to 5 m/s, got {speed}")
-    front = _front(vehicle)
-    contact_x = wall_x - front  # body-origin x at first touch
-    # accelerate over 1 m to the cruise speed, cruise 3 m (the Table III cascade needs a few
-    # seconds to settle on the speed) up to the wall, then 1 m beyond it and stop
-    cruise = 3.0
-    x0 = contact_x - 1.0 - cruise
-    t_cruise = 1.0 + 2.0 / speed
-    t_wall = t_cruise + cruise / speed
-    traj = Trajectory.of([
-        Waypoint(1.0, (x0, 0.0, -1.0)),
-        Waypoint(t_cruise, (x0 + 1.0, 0.0, -1.0), (speed, 0.0, 0.0)),
-        Waypoint(t_wall + 1.0 / speed, (contact_x + 1.0, 0.0, -1.0), (speed, 0.0, 0.0)),
-        Waypoint(t_wall + 1.0 / speed + 1.0, (contact_x + 1.0 + speed / 2.0, 0.0, -1.0)),
-    ])
+    contact_x = wall_x - _front(vehicle)  # body-origin x at first touch
+    traj, start, t_wall = _approach(np.array([contact_x, 0.0, -1.0]), np.array([1.0, 0.0, 0.0]),
+                                    speed)
     surface = "a polycarbonate wall" if name == "wall" else "a polystyrene block"
     return Scenario(
         name=name, description=f"{speed:g} m/s into {surface} at x = {wall_x:g} m, "
         f"reaction {reaction}", vehicle=vehicle, duration=duration or t_wall + 7.0,
         planes=(Plane.floor(), Plane.wall_x(wall_x, material)),
-        position=(x0, 0.0, -1.0), reference=traj, controller=_reflex(reaction, **(settings or {})),
+        position=start, reference=traj, controller=_reflex(reaction, **(settings or {})),
         metadata={"reaction": reaction, "speed": speed, "wall_x": wall_x,
                   "reference_contact_time": t_wall,
                   "force_limit": _limit_value((settings or {}).get("force_limit"))},
