@@ -50,6 +50,7 @@ from wrenchid.frames import transform_wrench
 
 __all__ = [
     "CANONICAL_STREAMS",
+    "EPOCH_2000_NS",
     "Issue",
     "ReadOptions",
     "Recording",
@@ -63,6 +64,10 @@ __all__ = [
     "resolve_candidates",
     "stream_columns",
 ]
+
+EPOCH_2000_NS = 946_684_800 * 10**9
+"""2000-01-01 UTC (ns): a log whose stamps start earlier does not count from the epoch (a PX4
+boot clock, a recording started at zero)."""
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

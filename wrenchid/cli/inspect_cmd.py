@@ -11,11 +11,9 @@ import typer
 
 from wrenchid.cli.common import FrameOpt, TopicOpt, maybe_vehicle, read_options
 from wrenchid.logs import open_log
-from wrenchid.recording import Recording
+from wrenchid.recording import EPOCH_2000_NS, Recording
 
 __all__ = ["inspect_summary", "register"]
-
-_EPOCH_2000_NS = 946_684_800 * 10**9
 
 
 def inspect_summary(rec: Recording) -> dict[str, Any]:
@@ -26,7 +24,7 @@ def inspect_summary(rec: Recording) -> dict[str, Any]:
         "start_ns": rec.start_ns,
         "end_ns": rec.end_ns,
         "duration_s": round(rec.duration_s, 6),
-        "clock": rec.metadata.get("clock") or ("utc" if rec.start_ns >= _EPOCH_2000_NS else None),
+        "clock": rec.metadata.get("clock") or ("utc" if rec.start_ns >= EPOCH_2000_NS else None),
         "topics": [
             {
                 "topic": t.topic,
@@ -71,7 +69,7 @@ def _table(rows: list[list[str]], header: list[str]) -> str:
 def _clock(rec: Recording) -> str:
     """`` (2023-10-31T07:42:40.389Z)`` for an absolute start, `` (since boot)`` for a PX4
     boot clock, with where a ULog's UTC time came from."""
-    if rec.start_ns < _EPOCH_2000_NS:
+    if rec.start_ns < EPOCH_2000_NS:
         return " (since boot)" if rec.metadata.get("clock") == "boot" else ""
     sec, frac = divmod(rec.start_ns, 10**9)
     when = datetime.fromtimestamp(sec, tz=UTC).strftime("%Y-%m-%dT%H:%M:%S")

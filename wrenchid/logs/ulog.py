@@ -48,6 +48,7 @@ from wrenchid.frames import body_flu_to_frd, world_enu_to_ned, world_quat_ros_to
 from wrenchid.logs.tabular import check_rotor_speed
 from wrenchid.recording import (
     CANONICAL_STREAMS,
+    EPOCH_2000_NS,
     Issue,
     ReadOptions,
     Recording,
@@ -605,9 +606,6 @@ def read(path: Path, options: ReadOptions) -> Recording:
                      streams=streams, issues=tuple(issues), ambiguous=ambiguous,
                      metadata=metadata)
 
-
-EPOCH_2000_NS = 946_684_800 * 10**9
-"""2000-01-01 UTC (ns): a log whose stamps start earlier counts from the vehicle's boot."""
 
 _GPS_TOPICS = ("vehicle_gps_position", "sensor_gps")
 """PX4 messages whose ``time_utc_usec`` ties the boot clock to UTC, in order of preference."""

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from wrenchid.errors import DataError
+from wrenchid.recording import EPOCH_2000_NS
 from wrenchid.report.figures import Context, new_figure, style
 from wrenchid.report.html import Block, Cell, Num, Section, definition_list, esc, note, table
 from wrenchid.report.inputs import SEARCH_DEPTH, read_csv, read_parquet
@@ -33,8 +34,6 @@ FLEET_REQUIRED = ("name", "vehicle", "start_ns", "duration_s", "flight_s", "coll
 """Columns of ``fleet.parquet`` the section needs."""
 
 MAX_FAILURES = 50
-EPOCH_2000_NS = 946_684_800 * 10**9
-"""2000-01-01 UTC (ns): earlier start times are taken for time since boot."""
 _COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
            "#17becf", "#7f7f7f", "#bcbd22")
 
