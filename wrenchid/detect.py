@@ -621,19 +621,9 @@ def detect(
         q = np.asarray(attitude, dtype=float)
         if q.shape != (n, 4):
             raise DataError(f"detect: attitude: expected shape ({n}, 4), got {q.shape}")
-        qn = q / np.linalg.norm(q, axis=1, keepdims=True)
-        w_, x_, y_, z_ = qn.T
-        # −(R f̂)_z: the vertical force the ground exerts upward (N)
-        support = -(2.0 * (x_ * z_ - w_ * y_) * force[:, 0]
-                    + 2.0 * (y_ * z_ + w_ * x_) * force[:, 1]
-                    + (1.0 - 2.0 * (x_ * x_ + y_ * y_)) * force[:, 2])
-        # the horizontal part of R f̂ (N)
-        f_n = (1.0 - 2.0 * (y_ * y_ + z_ * z_)) * force[:, 0] \
-            + 2.0 * (x_ * y_ - w_ * z_) * force[:, 1] + 2.0 * (x_ * z_ + w_ * y_) * force[:, 2]
-        f_e = 2.0 * (x_ * y_ + w_ * z_) * force[:, 0] \
-            + (1.0 - 2.0 * (x_ * x_ + z_ * z_)) * force[:, 1] \
-            + 2.0 * (y_ * z_ - w_ * x_) * force[:, 2]
-        sideways = np.hypot(f_n, f_e)
+        world = quat_rotate(q, force)  # R f̂ (N, NED)
+        support = -world[:, 2]  # the vertical force the ground exerts upward
+        sideways = np.hypot(world[:, 0], world[:, 1])
         vz = None if velocity is None else np.asarray(velocity, dtype=float)[:, 2]
         core = _landed_mask(support, sideways, weight, dt, cfg, vz, settle_n)
         air = ~core & usable
