@@ -48,4 +48,4 @@ ft_sensor:
   rpy_deg: [180.0, -0.0, -30.0]
   frame: FRD
   measures: on_vehicle
-topics: {velocity: '/mocap/twist:twist.linear', rotor_current: '/motor_current:current'}
+topics: {rotor_current: '/motor_current:current'}

@@ -25,14 +25,106 @@ def test_bundled_dataset_is_complete_and_readable(spec):
     assert meta["scenario"] == spec.scenario and meta["seed"] == spec.seed
     vehicle = load_vehicle(d / "vehicle.yaml")
     rec = open_log(d / "log.mcap", ReadOptions.build(vehicle))
-    assert {"imu", "rotor_speed", "rotor_current"} <= set(rec.streams)
+    assert {"rotor_speed", "rotor_current", "actuator_command"} <= set(rec.streams)
     truth = pq.read_table(d / "truth.parquet", columns=["t_ns"]).column("t_ns").to_numpy()
     assert rec.start_ns == truth[0]
     if spec.scenario == "ft-stand":
+        # a stand rig's log: F/T, ESC telemetry, commands; no IMU, no motion capture
         assert "ft_wrench" in rec.streams
+        assert not {"imu", "attitude", "position", "velocity"} & set(rec.streams)
     else:
         flight = align(rec)
-        assert {"imu", "attitude", "velocity"} <= set(flight.data)
+        assert {"imu", "attitude", "position", "velocity"} <= set(flight.data)
+        # the raw IMU carries no orientation: the attitude is motion capture's
+        assert rec.streams["attitude"].source.topic == "/mocap/pose"
+        assert "wrench_command" not in rec.streams
+
+
+def test_bundled_datasets_are_a_few_megabytes():
+    """Issue #3 asks for a small committed set, a few MB in all."""
+    files = [p for p in DATASETS_DIR.rglob("*") if p.is_file()]
+    total = sum(p.stat().st_size for p in files)
+    assert total < 6.5e6, f"datasets/ holds {total / 1e6:.2f} MB"
+
+
+@pytest.mark.parametrize("name", ["multi_collision", "stand"])
+def test_bundled_logs_read_alike_by_mcap_rosbags_and_wrenchid(name):
+    """mcap's reader, rosbags' and wrenchid's find the same messages in a bundled log."""
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    from wrenchid.logs import open_log
+
+    path = DATASETS_DIR / name / "log.mcap"
+    stamps: dict[str, list[int]] = {}
+    with path.open("rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        for _schema, channel, message in reader.iter_messages():
+            stamps.setdefault(channel.topic, []).append(message.log_time)
+    assert sum(map(len, stamps.values())) == summary.statistics.message_count
+    with AnyReader([path]) as bag:
+        by_rosbags: dict[str, int] = {}
+        for conn, _t, _raw in bag.messages():
+            by_rosbags[conn.topic] = by_rosbags.get(conn.topic, 0) + 1
+    assert by_rosbags == {k: len(v) for k, v in stamps.items()}
+    rec = open_log(path)
+    for stream in rec.streams.values():
+        topic = stream.source.topic
+        np.testing.assert_array_equal(stream.t_ns, np.sort(stamps[topic]), err_msg=topic)
+
+
+def test_compact_truth_keeps_what_the_issue_names():
+    """The compact truth keeps the true external wrench, contacts, planes and reflex state; the
+    drag part it leaves out is the external wrench minus the parts it keeps."""
+    t = pq.read_table(DATASETS_DIR / "wind_wall" / "truth.parquet").to_pandas()
+    for c in ("t", "t_ns", "x", "qw", "fe_x", "me_z", "f_contact_x", "contact",
+              "contact_point_x", "contact_world_x", "plane_nx", "plane_px", "reflex", "cd",
+              "wind_x"):
+        assert c in t.columns, c
+    for c in ("w0", "wdot_mean0", "u0", "i0", "tau_fz", "cmd_fz", "est_fe_x", "hp_x",
+              "gyro_x", "specific_force_x", "f_wind_x"):
+        assert c not in t.columns, c
+    # in the wind, before the wall, the external force is the drag: in the world it points
+    # along the wind (the vehicle holds its position, so its airspeed is minus the wind)
+    from wrenchid.frames import quat_rotate
+
+    tt = t["t"].to_numpy()
+    calm = ~t["contact"].to_numpy() & (tt > 2.0) & (tt < 8.0)
+    q = t[["qw", "qx", "qy", "qz"]].to_numpy(np.float64)[calm]
+    f_world = quat_rotate(q, t[["fe_x", "fe_y", "fe_z"]].to_numpy(np.float64)[calm])
+    wind = t[["wind_x", "wind_y", "wind_z"]].to_numpy(np.float64)[calm]
+    cos = np.sum(f_world[:, :2] * wind[:, :2], axis=1) / (
+        np.linalg.norm(f_world[:, :2], axis=1) * np.linalg.norm(wind[:, :2], axis=1))
+    assert np.median(cos) > 0.9
+
+
+def test_full_variant_has_every_truth_column(tmp_path):
+    """``--full``: the same logs and the complete truth, of which the compact one is a part."""
+    from wrenchid.sim.datasets import main
+
+    name = "takeoff_landing"
+    assert main([str(tmp_path), name, "--full"]) == 0
+    full = pq.read_table(tmp_path / name / "truth.parquet").to_pandas()
+    compact = pq.read_table(DATASETS_DIR / name / "truth.parquet").to_pandas()
+    assert set(compact.columns) < set(full.columns)
+    assert {"w0", "wdot_mean0", "i0", "tau_fz", "cmd_fz", "est_fe_x", "f_wind_x"} <= set(full)
+    for c in ("fe_z", "z", "t"):
+        np.testing.assert_allclose(full[c], compact[c], rtol=1e-5, atol=1e-6, err_msg=c)
+    # the drag part left out of the compact truth is fe minus the parts kept
+    rest = sum(full[f"f_{p}_z"] for p in ("contact", "load", "push", "mount"))
+    np.testing.assert_allclose(full["f_wind_z"], full["fe_z"] - rest, atol=1e-5)
+
+
+def test_dataset_command_refuses_unknown_names_and_options(tmp_path, capsys):
+    from wrenchid.sim.datasets import main
+
+    assert main([str(tmp_path), "nosuch"]) == 2
+    assert main([str(tmp_path), "--fast"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and "unknown dataset 'nosuch'" in err[0] and "--fast" in err[1]
+    assert not any(tmp_path.iterdir())
 
 
 def test_the_command_reproduces_a_bundled_dataset(tmp_path):

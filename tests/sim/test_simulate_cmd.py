@@ -76,6 +76,29 @@ def test_simulate_stand_as_csv(tmp_path: Path) -> None:
     assert {"ft_wrench.csv", "rotor_speed.csv", "rotor_current.csv"} <= names
 
 
+def test_compact_truth_is_the_full_truth_less_the_dropped_columns(tmp_path: Path) -> None:
+    """``--truth compact``: the same run (same seed), the kept columns equal to float32 and the
+    file a fraction of the full one."""
+    from wrenchid.sim.truth import COMPACT_DROPPED
+
+    runs = {}
+    for kind in ("full", "compact"):
+        out = tmp_path / kind
+        r = run("simulate", "wall", "-o", str(out), "--duration", "5", "--seed", "2",
+                "--truth", kind)
+        assert r.returncode == 0, r.stderr
+        runs[kind] = out / "truth.parquet"
+    full = pq.read_table(runs["full"]).to_pandas()
+    compact = pq.read_table(runs["compact"]).to_pandas()
+    assert list(compact.columns) == [c for c in full.columns if not COMPACT_DROPPED.match(c)]
+    assert {"w0", "est_fe_x", "cmd_fz", "f_wind_x"} <= set(full) - set(compact)
+    for c in ("x", "qw", "fe_x", "f_contact_x", "plane_nx"):
+        assert compact[c].dtype == np.float32
+        np.testing.assert_array_equal(compact[c].to_numpy(), full[c].to_numpy(np.float32), c)
+    assert compact["t_ns"].equals(full["t_ns"]) and compact["t"].equals(full["t"])
+    assert runs["compact"].stat().st_size < 0.25 * runs["full"].stat().st_size
+
+
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path: Path, capsys) -> None:
     from wrenchid.cli import main
 
@@ -94,6 +117,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path: Path, capsys) -> Non
     assert "wall, block and collision scenarios, not hover" in line
     assert "--format" in fails("simulate", "hover", "-o", str(out), "--format", "hdf5")
     assert "scenario" in fails("simulate", "orbit", "-o", str(out))
+    assert "--truth: expected full or compact" in fails("simulate", "hover", "-o", str(out),
+                                                         "--truth", "lean")
     assert not out.exists()
     blocker = tmp_path / "file"
     blocker.write_text("x")

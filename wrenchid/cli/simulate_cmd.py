@@ -148,6 +148,12 @@ def register(app: typer.Typer) -> None:
                          "(2026-03-01T12:00:00Z) or integer nanoseconds since the epoch; "
                          "default 2017-12-14T00:00:00Z."),
         ] = None,
+        truth: Annotated[
+            str,
+            typer.Option("--truth", help="truth.parquet columns: full (default) or compact "
+                         "(state, external wrench and its parts, contacts, planes, wind, reflex "
+                         "and detector flags, float32: about an eighth of the size)."),
+        ] = "full",
     ) -> None:
         from wrenchid.sim.output import summarise, write_outputs
         from wrenchid.sim.runner import START_NS
@@ -160,6 +166,8 @@ def register(app: typer.Typer) -> None:
                               f"got {scenario!r}")
         if fmt not in FORMATS:
             raise ConfigError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+        if truth not in ("full", "compact"):
+            raise ConfigError(f"--truth: expected full or compact, got {truth!r}")
         if output.exists() and not output.is_dir():
             raise ConfigError(f"{output}: expected an output directory, got an existing file")
         start_ns = START_NS if start_time is None else parse_start_time(start_time)
@@ -209,7 +217,9 @@ def register(app: typer.Typer) -> None:
         t0 = time.perf_counter()
         result = _run_with_progress(sc, seed, start_ns)
         elapsed = time.perf_counter() - t0
-        paths = write_outputs(result, output, fmt)
+        compact = truth == "compact"
+        paths = write_outputs(result, output, fmt, single_precision=compact,
+                              compact_truth=compact)
         s = summarise(result)
         lines = [
             f"scenario:    {s.scenario} ({sc.description})",

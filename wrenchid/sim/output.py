@@ -86,7 +86,7 @@ def summarise(result: SimResult) -> Summary:
 
 
 def write_outputs(result: SimResult, directory: Path, fmt: str = "mcap", *,
-                  single_precision: bool = False,
+                  single_precision: bool = False, compact_truth: bool = False,
                   exclude: tuple[str, ...] = ()) -> dict[str, Path]:
     """Write the log, ``truth.parquet``, ``vehicle.yaml`` and ``scenario.json`` into a directory.
 
@@ -95,6 +95,9 @@ def write_outputs(result: SimResult, directory: Path, fmt: str = "mcap", *,
         directory: created when missing.
         fmt: ``mcap``, ``bag1``, ``bag2`` or ``csv``.
         single_precision: store the truth's float columns as float32.
+        compact_truth: leave the rotor internals, the propulsion and commanded wrenches, the
+            ideal IMU values and the online estimate out of the truth
+            (:data:`wrenchid.sim.truth.COMPACT_DROPPED`).
         exclude: sensor streams to leave out of the log (e.g. ``wrench_command``).
 
     Returns:
@@ -114,7 +117,7 @@ def write_outputs(result: SimResult, directory: Path, fmt: str = "mcap", *,
     streams = {k: v for k, v in sensor_streams(result).items() if k not in exclude}
     log = write_log(directory, fmt, streams, {"scenario": json.dumps(meta, default=_json_default)})
     truth = directory / "truth.parquet"
-    write_truth(result, truth, single_precision=single_precision)
+    write_truth(result, truth, single_precision=single_precision, compact=compact_truth)
     vehicle = directory / "vehicle.yaml"
     truth_vehicle = result.vehicle
     if fmt != "csv":

@@ -61,6 +61,11 @@ tick, never as the value at an instant. The ``*_mean`` rotor columns are the sam
 of the rotor speeds, accelerations and currents. Everything else (state, rotors, control wrench,
 contact geometry) is the value at the tick.
 
+A compact truth (``write_truth(..., compact=True)``, ``wrenchid simulate --truth compact``, the
+bundled datasets) leaves out the columns :data:`COMPACT_DROPPED` matches: the rotor internals
+(``w``, ``wdot``, ``u``, ``i`` and their means), ``tau_*``, ``cmd_*``, ``specific_force_*``,
+``gyro_*``, ``est_*``, ``hp_*`` and the drag part ``f_wind_*``/``m_wind_*``.
+
 The file's key-value metadata hold ``wrenchid.scenario`` (name, description, seed, rate, planes,
 loads, wind and scenario parameters as JSON).
 """
@@ -68,6 +73,7 @@ loads, wind and scenario parameters as JSON).
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -80,15 +86,31 @@ from wrenchid.sim.physics import OUT
 from wrenchid.sim.runner import SimResult
 from wrenchid.sim.sensors import interval_means, noisy_quaternions, sample_ticks
 
-__all__ = ["scenario_metadata", "sensor_streams", "truth_table", "write_truth"]
+__all__ = ["COMPACT_DROPPED", "scenario_metadata", "sensor_streams", "truth_table", "write_truth"]
 
 FloatArray = NDArray[np.float64]
 
 _XYZ = ("x", "y", "z")
 
 
-def truth_table(result: SimResult) -> Any:
-    """The truth as a pandas DataFrame with the columns of the module table."""
+COMPACT_DROPPED = re.compile(
+    r"^(w|wdot|u|i|w_mean|wdot_mean|i_mean)\d+$|^(tau|cmd|est|hp|specific_force|gyro)_"
+    r"|^[fm]_wind_")
+"""Columns a compact truth leaves out: the rotor internals (true speeds, accelerations, commands
+and currents, instantaneous and period means), the propulsion and commanded wrenches, the ideal
+IMU values, the online estimator's outputs and the drag part of the external wrench (it is
+``fe``/``me`` minus the contact, load, push and mount parts). It keeps the time, the rigid-body
+state, the external wrench and those parts, the contact geometry, the wind, the reflex state and
+the online detector's flags."""
+
+
+def truth_table(result: SimResult, *, compact: bool = False) -> Any:
+    """The truth as a pandas DataFrame with the columns of the module table.
+
+    Args:
+        result: the run.
+        compact: leave out the columns matched by :data:`COMPACT_DROPPED`.
+    """
     import pandas as pd
 
     r = result
@@ -185,6 +207,8 @@ def truth_table(result: SimResult) -> Any:
     cols["cd0"] = r.flags[:, 1]
     cols["detector_contact"] = r.flags[:, 2]
     cols["substeps"] = o[:, OUT.SUBSTEPS].astype(np.int32)
+    if compact:
+        cols = {k: v for k, v in cols.items() if not COMPACT_DROPPED.match(k)}
     return pd.DataFrame(cols)
 
 
@@ -225,7 +249,8 @@ def scenario_metadata(result: SimResult) -> dict[str, Any]:
     }
 
 
-def write_truth(result: SimResult, path: Path, *, single_precision: bool = False) -> None:
+def write_truth(result: SimResult, path: Path, *, single_precision: bool = False,
+                compact: bool = False) -> None:
     """Write ``truth.parquet`` atomically (temporary name, then rename).
 
     Args:
@@ -233,11 +258,13 @@ def write_truth(result: SimResult, path: Path, *, single_precision: bool = False
         path: target file.
         single_precision: store the float columns as float32 (the bundled datasets do, to stay
             small; ``t`` and ``t_ns`` stay exact).
+        compact: leave out the rotor internals, the propulsion and commanded wrenches, the ideal
+            IMU values and the online estimate (:data:`COMPACT_DROPPED`; the bundled datasets do).
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    df = truth_table(result)
+    df = truth_table(result, compact=compact)
     if single_precision:
         floats = [c for c in df.columns if df[c].dtype == np.float64 and c != "t"]
         df[floats] = df[floats].astype(np.float32)
@@ -247,8 +274,10 @@ def write_truth(result: SimResult, path: Path, *, single_precision: bool = False
     table = table.replace_schema_metadata(meta)
     tmp = path.with_name(f".{path.name}.tmp")
     float_columns = [f.name for f in table.schema if pa.types.is_floating(f.type)]
+    # the tick stamps step by a constant: delta encoding stores them in a few bytes
     pq.write_table(table, tmp, compression="zstd", compression_level=9, use_dictionary=False,
-                   use_byte_stream_split=float_columns)
+                   use_byte_stream_split=float_columns,
+                   column_encoding={"t_ns": "DELTA_BINARY_PACKED"})
     tmp.replace(path)
 
 

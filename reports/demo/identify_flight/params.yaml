@@ -1,7 +1,7 @@
 name: coaxial-hexacopter
 mass: 2.445
-inertia: [0.03038345649769113, 0.03153379000090439, 0.0448190048166361]
-cog: [0.000451615330012345, -0.00012368387529738552, 0.0006176243556003829]
+inertia: [0.03035906967753286, 0.03151942400144659, 0.04480926032501211]
+cog: [0.00044847069219901937, -0.00012462988553206243, 0.0006027363177626751]
 air_density: 1.225
 rotors:
 - position: [0.1375, 0.238157, -0.05]
@@ -51,7 +51,7 @@ ft_sensor:
 topics: {velocity: '/mocap/twist:twist.linear', rotor_current: '/motor_current:current'}
 identification:
   tool: wrenchid 0.1.0
-  created: '2026-12-13T14:56:05+00:00'
+  created: '2026-12-13T16:20:53+00:00'
   modes: [flight]
   options: {holdout: 0.3, loss: linear, cutoff_hz: null, rotor_inertia: auto, tare: auto,
     inertia: diagonal, hover: auto, cog: true, cog_torque: gravity}
@@ -64,52 +64,52 @@ identification:
     (errors in variables)
   parameters:
     inertia.xx:
-      value: 0.030383456
+      value: 0.03035907
       unit: kg·m²
-      std_error: 0.0001811
-      ci95: [0.03000957, 0.030757343]
+      std_error: 0.0002041
+      ci95: [0.029942688, 0.030775452]
       fit: flight.inertia
-      std_error_naive: 0.0001349
+      std_error_naive: 0.0001517
       prior: 0.0306
     inertia.yy:
-      value: 0.03153379
+      value: 0.031519424
       unit: kg·m²
-      std_error: 0.0001373
-      ci95: [0.031253599, 0.031813981]
+      std_error: 0.0001994
+      ci95: [0.031103176, 0.031935672]
       fit: flight.inertia
-      std_error_naive: 0.0001373
+      std_error_naive: 0.0001531
       prior: 0.0316
     inertia.zz:
-      value: 0.044819005
+      value: 0.04480926
       unit: kg·m²
-      std_error: 0.000239
-      ci95: [0.044319107, 0.045318903]
+      std_error: 0.000277
+      ci95: [0.044247699, 0.045370822]
       fit: flight.inertia
-      std_error_naive: 0.000239
+      std_error_naive: 0.000277
       prior: 0.045
     cog.x:
-      value: 0.00045161533
+      value: 0.00044847069
       unit: m
-      std_error: 5.823e-05
-      ci95: [0.00033244092, 0.00057078974]
+      std_error: 7.942e-05
+      ci95: [0.0002873226, 0.00060961878]
       fit: flight.inertia
-      std_error_naive: 3.979e-05
+      std_error_naive: 4.925e-05
       prior: 0.000439
     cog.y:
-      value: -0.00012368388
+      value: -0.00012462989
       unit: m
-      std_error: 7.478e-05
-      ci95: [-0.00027398049, 2.6612738e-05]
+      std_error: 7.283e-05
+      ci95: [-0.00027097924, 2.1719472e-05]
       fit: flight.inertia
-      std_error_naive: 4.356e-05
+      std_error_naive: 4.276e-05
       prior: -0.000118
     cog.z:
-      value: 0.00061762436
+      value: 0.00060273632
       unit: m
-      std_error: 0.0004182
-      ci95: [-0.00023617975, 0.0014714285]
+      std_error: 0.0005107
+      ci95: [-0.0004328309, 0.0016383035]
       fit: flight.inertia
-      std_error_naive: 0.0001832
+      std_error_naive: 0.0002096
       prior: 0.000642
   fits:
     flight.inertia:
@@ -117,50 +117,50 @@ identification:
         ω̇) n_i,  v = g Rᵀe3   (eq. 2, m_e ≈ 0)
       parameters: [inertia.xx, inertia.yy, inertia.zz, cog.x, cog.y, cog.z]
       fit:
-        samples: 510
-        rows: 1530
-        r2: {mx: 0.991079, my: 0.990932, mz: 0.984972}
-        rms_residual: {mx: 0.0237507, my: 0.0220396, mz: 0.0130846}
-        r2_mean: 0.988994
-        condition_number: 1.58505
+        samples: 405
+        rows: 1215
+        r2: {mx: 0.990954, my: 0.99099, mz: 0.983946}
+        rms_residual: {mx: 0.0207044, my: 0.0240724, mz: 0.0135394}
+        r2_mean: 0.98863
+        condition_number: 1.58262
       holdout:
-        samples: 219
-        rows: 657
-        r2: {mx: 0.9909, my: 0.991172, mz: 0.984592}
-        rms_residual: {mx: 0.0286591, my: 0.0222848, mz: 0.0150093}
-        r2_mean: 0.988888
-        condition_number: 1.64979
+        samples: 174
+        rows: 522
+        r2: {mx: 0.991094, my: 0.989868, mz: 0.987689}
+        rms_residual: {mx: 0.0328987, my: 0.0136176, mz: 0.0130203}
+        r2_mean: 0.98955
+        condition_number: 1.61319
       method:
         estimator: weighted least squares
         standard_errors: batch means over contiguous time blocks (sandwich), Student
           t with each parameter's effective degrees of freedom
         blocks: 50
         dof: 49
-        dof_effective: {inertia.xx: 23.9, inertia.yy: 30.4, inertia.zz: 19.2, cog.x: 28.5,
-          cog.y: 48.7, cog.z: 30.3}
-        block_samples: 10.2
-        correlation_samples: 1.01
-        se_inflation_vs_naive: {inertia.xx: 1.34, inertia.yy: 1.0, inertia.zz: 1.0,
-          cog.x: 1.46, cog.y: 1.72, cog.z: 2.28}
-        channel_sigma: {mx: 0.02375, my: 0.02204, mz: 0.01308}
+        dof_effective: {inertia.xx: 31.0, inertia.yy: 19.8, inertia.zz: 36.3, cog.x: 35.5,
+          cog.y: 49.0, cog.z: 36.2}
+        block_samples: 8.1
+        correlation_samples: 1.39
+        se_inflation_vs_naive: {inertia.xx: 1.35, inertia.yy: 1.3, inertia.zz: 1.0,
+          cog.x: 1.61, cog.y: 1.7, cog.z: 2.44}
+        channel_sigma: {mx: 0.0207, my: 0.02407, mz: 0.01354}
         outlier_rows: 0
         cutoff_hz: 10.0
         inertia: diagonal
         cog_torque: gravity
         propagated: []
         errors_in_variables: bias-compensated for the gyro noise in ω̇
-        tilt_rms_deg: 15.85
+        tilt_rms_deg: 15.37
   data:
   - path: datasets/excitation/log.mcap
-    sha256: 6b442ca1c291bc077472d61b9b207f363b69ee5e962bdac66db801684c86cf34
+    sha256: 2afa0fcfc0500d2a754796b3febcfa5c3dfcb1f7cfb9d391e8eeacd52146c4b5
     format: mcap
     mode: flight
-    duration_s: 14.998
+    duration_s: 11.998
     fit_ranges_s:
-    - [0.22, 10.4]
+    - [0.22, 8.3]
     holdout_ranges_s:
-    - [10.42, 14.78]
-    samples_fit: 510
-    samples_holdout: 219
+    - [8.32, 11.78]
+    samples_fit: 405
+    samples_holdout: 174
     excluded: {invalid: 1, glitch: 0, ground_or_idle: 0, saturated: 0}
   warnings: []

@@ -48,10 +48,10 @@ ft_sensor:
   rpy_deg: [180.0, -0.0, -30.0]
   frame: FRD
   measures: on_vehicle
-topics: {velocity: '/mocap/twist:twist.linear', rotor_current: '/motor_current:current'}
+topics: {rotor_current: '/motor_current:current'}
 identification:
   tool: wrenchid 0.1.0
-  created: '2026-12-13T14:56:04+00:00'
+  created: '2026-12-13T16:20:53+00:00'
   modes: [stand]
   options: {holdout: 0.3, loss: linear, cutoff_hz: null, rotor_inertia: auto, tare: auto,
     inertia: diagonal, hover: auto, cog: true, cog_torque: gravity}
@@ -330,7 +330,7 @@ identification:
         tare_parameters: 12
   data:
   - path: datasets/stand/log.mcap
-    sha256: 190c1647967963278a0fbe30b5f2d2e6d99749ba39afba153e4ae8999b53b39f
+    sha256: e708ef73983e574f1292d354b1102b471cd053c2c5c6a90c7ad4640d38b2ec1f
     format: mcap
     mode: stand
     duration_s: 15.998
