@@ -27,7 +27,7 @@ from wrenchid.vehicle import load_vehicle  # noqa: E402
 
 CASES = (
     ("stand (F/T, 16 s)", ["datasets/stand/log.mcap"]),
-    ("flight (excitation, 15 s)", ["datasets/excitation/log.mcap"]),
+    ("flight (excitation, 12 s)", ["datasets/excitation/log.mcap"]),
     ("stand + flight", ["datasets/stand/log.mcap", "datasets/excitation/log.mcap"]),
 )
 

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from wrenchid.align import align
-from wrenchid.errors import StreamMissing
+from wrenchid.errors import ConfigError, StreamMissing
 from wrenchid.identify.api import IdentifyOptions, identify
 from wrenchid.identify.flight import FlightOptions, identify_flight
 from wrenchid.identify.result import ModeResult
@@ -153,6 +153,91 @@ def test_ground_and_idle_samples_are_excluded() -> None:
         assert not np.any(contact[inside])
 
 
+# ---- the rotor-speed telemetry delay ---------------------------------------------------------
+
+ESC_LATENCY = 0.004
+"""The simulated ESC telemetry is stamped 4 ms after its sample interval ends."""
+
+
+def _excitation_with_esc(directory: Path, esc_rate: float) -> Path:
+    """The bundled excitation flight's scenario and seed with ESC telemetry at ``esc_rate``."""
+    from wrenchid.sim.output import write_outputs
+    from wrenchid.sim.runner import simulate
+    from wrenchid.sim.scenarios import build
+    from wrenchid.sim.sensors import SensorSuite
+
+    s = SensorSuite()
+    sensors = replace(
+        s, rotor_speed=replace(s.rotor_speed, rate_hz=esc_rate, latency=ESC_LATENCY),
+        rotor_current=replace(s.rotor_current, rate_hz=esc_rate, latency=ESC_LATENCY),
+        command=replace(s.command, rate_hz=100.0), mocap=replace(s.mocap, rate_hz=100.0),
+        velocity=replace(s.velocity, rate_hz=100.0))
+    sc = replace(build("excitation", duration=12.0), rate_hz=500.0, sensors=sensors)
+    out = directory / f"esc{esc_rate:g}"
+    write_outputs(simulate(sc, seed=102), out, "mcap", single_precision=True,
+                  compact_truth=True, exclude=("wrench_command", "attitude"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def esc_flights(tmp_path_factory: pytest.TempPathFactory) -> dict[float, Path]:
+    base = tmp_path_factory.mktemp("esc")
+    return {rate: _excitation_with_esc(base, rate) for rate in (250.0, 100.0, 50.0)}
+
+
+def _inertia_errors(res: ModeResult, v: Vehicle) -> tuple[list[float], list[bool]]:
+    errs, inside = [], []
+    for ax in ("xx", "yy", "zz"):
+        p = res.parameter(f"inertia.{ax}")
+        tv = _truth(v, p.key)
+        errs.append(abs(p.value - tv) / tv)
+        inside.append(p.ci95[0] <= tv <= p.ci95[1])
+    return errs, inside
+
+
+@pytest.mark.parametrize("rate", [250.0, 100.0, 50.0])
+def test_rotor_speed_delay_is_the_latency_plus_half_an_esc_period(
+        esc_flights: dict[float, Path], rate: float) -> None:
+    """An ESC sample is the mean over its period, stamped 4 ms after it: its centre lags its
+    stamp by 4 ms plus half a period, the IMU's (500 Hz, also a period mean) by 1 ms; the delay
+    found is the difference, within 0.5 ms, and undoing it removes most of the inertia bias
+    that the lag causes."""
+    d = esc_flights[rate]
+    v = load_vehicle(d / "vehicle.yaml")
+    fl = _flight(d, v)
+    res = identify_flight([fl], v)  # type: ignore[list-item]
+    method = next(f for f in res.fits if f.name == "flight.inertia").method
+    expected = ESC_LATENCY + 0.5 / rate - 0.5 / 500.0
+    assert method["delays"] == "estimated"
+    assert method["speed_delay_s"] == pytest.approx(expected, abs=5e-4)
+    errs, inside = _inertia_errors(res, v)
+    raw_errs, _ = _inertia_errors(
+        identify_flight([fl], v, FlightOptions(delay_s=0.0)), v)  # type: ignore[list-item]
+    # measured: the summed |error| of the three moments drops 10x at 250 Hz, 2.4x at 100 Hz and
+    # 2.7x at 50 Hz
+    assert sum(errs) < 0.5 * sum(raw_errs)
+    if rate == 250.0:
+        # 0.8 % low without the delay; with it every axis within 0.3 %, inside its interval
+        assert max(errs) < 0.003 and all(inside)
+        assert max(raw_errs) > 0.006
+    elif rate == 100.0:
+        # 2.5 % low without it, within 1.6 % with it (the rest: the coarser samples)
+        assert max(errs) < 0.016 and max(raw_errs) > 0.02
+
+
+def test_a_given_delay_is_used_and_recorded(esc_flights: dict[float, Path]) -> None:
+    d = esc_flights[100.0]
+    v = load_vehicle(d / "vehicle.yaml")
+    fl = _flight(d, v)
+    res = identify_flight([fl], v, FlightOptions(delay_s=0.008))  # type: ignore[list-item]
+    method = next(f for f in res.fits if f.name == "flight.inertia").method
+    assert method["delays"] == "given" and method["speed_delay_s"] == 0.008
+    with pytest.raises(ConfigError, match="max_delay_s"):
+        identify_flight([fl], v, FlightOptions(max_delay_s=-1.0))  # type: ignore[list-item]
+    with pytest.raises(ConfigError, match="delay_s"):
+        identify_flight([fl], v, FlightOptions(delay_s=float("nan")))  # type: ignore[list-item]
+
+
 def test_flight_log_without_rotor_speeds_is_refused(truth: Vehicle) -> None:
     fl = _flight(EXCITATION, truth)
     data = {k: v for k, v in fl.data.items()  # type: ignore[attr-defined]
@@ -192,6 +277,12 @@ def test_crazyflie_thrust_coefficient_and_inertia(shared_data: Path) -> None:
         "*.parquet"))
     assert len(files) == 3
     res = identify(files, crazyflie(with_kt=False), IdentifyOptions(mode="flight"))
+    # the torque model explains little of these flights (R² below 0.2), so the residual says
+    # nothing about the telemetry's timing: the delay is not estimated, and that is said
+    method = next(f for f in res.results[0].fits if f.name == "flight.inertia").method
+    assert method["speed_delay_s"] == 0.0
+    assert method["delays"].startswith("not estimated")
+    assert any("delay is not estimated" in w for w in res.results[0].warnings)
     kt = res.parameter("propulsion.main.k_t")
     assert kt.value == pytest.approx(AUTHORS_KT, rel=0.10)
     assert kt.ci95[0] < kt.value < kt.ci95[1]

@@ -85,6 +85,9 @@ class FlightOptions:
         hover: ``auto`` (fit k_T of groups without one), ``k_t`` (always refit k_T), ``mass``
             (fit the mass with the vehicle's k_T) or ``none``.
         cog_torque: ``gravity`` (eq. (2): 𝓜 g r_g × Rᵀe3) or ``accelerometer`` (−𝓜 r_g × a).
+        delay_s: delay of the rotor-speed telemetry behind the IMU (s); None estimates it (the
+            shift within ±``max_delay_s`` that best fits the data, as the stand mode does).
+        max_delay_s: search range of the delay estimate (s).
     """
 
     holdout: float = 0.3
@@ -94,6 +97,8 @@ class FlightOptions:
     cog: bool = True
     hover: Literal["auto", "k_t", "mass", "none"] = "auto"
     cog_torque: Literal["gravity", "accelerometer"] = "gravity"
+    delay_s: float | None = None
+    max_delay_s: float = 0.04
 
 
 @dataclass
@@ -116,6 +121,33 @@ class _Log:
     tilt_rms_deg: float
     cutoff: float
     speed_source: str
+    speed_full: FloatArray  # (n_full, N) rotor speeds on the flight's grid, gaps filled
+    sel: NDArray[np.intp]   # the grid samples kept
+    delay: float = 0.0      # rotor-speed delay applied (s)
+
+    def set_delay(self, delay: float) -> None:
+        """Filter the rotor speeds as if stamped ``delay`` s earlier.
+
+        Telemetry logged late by δ shows at time t what happened at t − δ, so the value that
+        belongs to t is the logged one at t + δ. An ESC sample that is the mean over its period
+        also sits half a period behind its stamp; the delay found includes that.
+        """
+        speed = self.speed_full
+        if delay != 0.0:
+            t = self.flight.t
+            speed = np.empty_like(self.speed_full)
+            for j in range(speed.shape[1]):
+                speed[:, j] = np.interp(t + delay, t, self.speed_full[:, j])
+        w_f, w2, wdot = _rotor_signals(speed, self.flight.rate_hz, self.cutoff, self.flight.dt)
+        self.speed, self.w2, self.wdot = w_f[self.sel], w2[self.sel], wdot[self.sel]
+        self.delay = delay
+
+
+def _rotor_signals(speed: FloatArray, rate: float, cutoff: float,
+                   dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Filtered rotor speeds, their squares and their derivative (rad/s, (rad/s)², rad/s²)."""
+    w_f = lowpass(speed, rate, cutoff)
+    return w_f, lowpass(speed**2, rate, cutoff), derivative(w_f, dt)
 
 
 def _check(o: FlightOptions) -> None:
@@ -128,6 +160,10 @@ def _check(o: FlightOptions) -> None:
     if o.cog_torque not in ("gravity", "accelerometer"):
         raise ConfigError(f"--cog-torque: expected gravity or accelerometer, got "
                           f"{o.cog_torque!r}")
+    if not (math.isfinite(o.max_delay_s) and 0.0 <= o.max_delay_s <= 1.0):
+        raise ConfigError(f"flight: max_delay_s: expected 0 to 1 s, got {o.max_delay_s}")
+    if o.delay_s is not None and not (math.isfinite(o.delay_s) and abs(o.delay_s) <= 1.0):
+        raise ConfigError(f"flight: delay_s: expected -1 to 1 s, got {o.delay_s}")
 
 
 def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
@@ -162,9 +198,7 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
         v = lowpass(GRAVITY * down, rate, cutoff)
     else:
         v = -acc
-    w_f = lowpass(speed, rate, cutoff)
-    w2 = lowpass(speed**2, rate, cutoff)
-    wdot = derivative(w_f, flight.dt)
+    w_f, w2, wdot = _rotor_signals(speed, rate, cutoff, flight.dt)
 
     # free flight: not idling, not on the ground, not saturated
     kts = [vehicle.propulsion[r.group].k_t for r in vehicle.rotors]
@@ -198,7 +232,8 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
             sat |= np.any((u >= 0.995) | (u <= 0.005), axis=1) & ~idle
     sat = dilate(sat, max(round(0.1 * rate), 1))
     excluded["saturated"] = int(np.count_nonzero(sat & ~ground))
-    edge = max(math.ceil(2.0 * rate / cutoff), 2)
+    # the filter's edge transients, and room for a telemetry delay of up to max_delay_s
+    edge = max(math.ceil(2.0 * rate / cutoff), 2, math.ceil(o.max_delay_s * rate) + 1)
     near = dilate(bad, edge)
     near[:edge] = True
     near[-edge:] = True
@@ -217,7 +252,96 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
         omdot=omdot[sel], v=v[sel], w2=w2[sel], wdot=wdot[sel], speed=w_f[sel], use=use[sel],
         hold=hold[sel], sample0=sample0, excluded=excluded, nv_omdot=nv_omdot,
         tilt_rms_deg=float(np.sqrt(np.mean(tilt**2))), cutoff=cutoff, speed_source=rot.source,
+        speed_full=speed, sel=sel,
     )
+
+
+def _rotational_regressors(lg: _Log, idx: NDArray[np.intp], full: bool, cog: bool,
+                           mass: float) -> FloatArray:
+    """(n, 3, q) regressors of eq. (2) at samples ``idx``: 𝓘 ω̇ + ω × (𝓘 ω) [+ 𝓜 S(v) r_g]."""
+    om, omdot, v = lg.om[idx], lg.omdot[idx], lg.v[idx]
+    # ω × (𝓘 ω) = S(ω) 𝓘 ω
+    blk: FloatArray = _inertia_block(omdot, full) + np.einsum(
+        "nij,njk->nik", _skew_rows(om), _inertia_block(om, full))
+    if not cog:
+        return blk
+    out: FloatArray = np.concatenate([blk, mass * _skew_rows(v)], axis=2)
+    return out
+
+
+def _estimate_delay(logs: Sequence[_Log], vehicle: Vehicle, o: FlightOptions
+                    ) -> tuple[float, float]:
+    """The rotor-speed telemetry delay (s) that best explains the fitted samples: grid, then
+    golden section, on the residual of a plain least-squares fit of eq. (2) with the vehicle's
+    k_T (of the thrust balance when a group has no k_T).
+
+    Returns ``(delay, r2)`` with ``r2`` the smallest per-channel R² of that fit at zero delay:
+    where the model explains little of the torque (below 0.5) the residual's minimum says
+    nothing about timing, so the delay returned is 0.
+    """
+    kts = [vehicle.propulsion[r.group].k_t for r in vehicle.rotors]
+    rotational = all(k is not None for k in kts)
+    kt = np.array([k or 0.0 for k in kts])
+    channels = [0, 1, 2]
+    if rotational and any(vehicle.propulsion[g].k_q is None for g in vehicle.groups):
+        channels = [0, 1]
+    rows = [(lg, np.flatnonzero(lg.use & ~lg.hold)) for lg in logs]
+    rows = [(lg, idx) for lg, idx in rows if idx.size]
+    fixed = [_rotational_regressors(lg, idx, o.inertia == "full", o.cog, vehicle.mass)
+             for lg, idx in rows] if rotational else []
+
+    def residuals(delay: float) -> tuple[FloatArray, FloatArray]:
+        """(rows, channels) residuals and measured values of the plain fit at ``delay``."""
+        xs, ys = [], []
+        for j, (lg, idx) in enumerate(rows):
+            lg.set_delay(delay)
+            if rotational:
+                X = fixed[j]
+                y = _control_torque(vehicle, kt, lg.w2[idx], lg.wdot[idx])
+            else:
+                X = np.stack([lg.w2[idx][:, vehicle.group_index(g)]
+                              @ vehicle.axes[vehicle.group_index(g)] for g in vehicle.groups],
+                             axis=-1)
+                y = vehicle.mass * lg.acc[idx]
+            xs.append(X[:, channels])
+            ys.append(y[:, channels])
+        X3 = np.concatenate(xs)
+        y2 = np.concatenate(ys)
+        X = X3.reshape(-1, X3.shape[2])
+        scale = np.linalg.norm(X, axis=0)
+        Xs = X / np.where(scale > 0, scale, 1.0)
+        coef = np.linalg.lstsq(Xs, y2.reshape(-1), rcond=None)[0]
+        res: FloatArray = y2 - (Xs @ coef).reshape(y2.shape)
+        return res, y2
+
+    def cost(delay: float) -> float:
+        r = residuals(delay)[0]
+        return float(np.sum(r * r))
+
+    r0, y0 = residuals(0.0)
+    ss = np.sum((y0 - y0.mean(axis=0)) ** 2, axis=0)
+    r2 = float(np.min(1.0 - np.sum(r0 * r0, axis=0) / np.where(ss > 0, ss, np.inf)))
+    if not r2 >= 0.5 or o.max_delay_s == 0.0:
+        return 0.0, r2
+    dt = min(lg.flight.dt for lg in logs)
+    step = max(2.0 * dt, o.max_delay_s / 10.0)
+    grid = np.arange(-o.max_delay_s, o.max_delay_s + 0.5 * step, step)
+    costs = [cost(float(d)) for d in grid]
+    k = int(np.argmin(costs))
+    lo, hi = float(grid[max(k - 1, 0)]), float(grid[min(k + 1, grid.size - 1)])
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = cost(a), cost(b)
+    while hi - lo > 0.05 * dt:
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = cost(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = cost(b)
+    return 0.5 * (lo + hi), r2
 
 
 def _inertia_block(x: FloatArray, full: bool) -> FloatArray:
@@ -319,6 +443,23 @@ def identify_flight(
     params: list[ParameterEstimate] = []
     fits: list[FitRecord] = []
     frames: dict[str, pd.DataFrame] = {}
+    if o.delay_s is not None:
+        delay, delay_how = o.delay_s, "given"
+    else:
+        delay, r2_delay = _estimate_delay(logs, vehicle, o)
+        delay_how = "estimated"
+        if not r2_delay >= 0.5 and o.max_delay_s > 0:
+            delay_how = "not estimated (the model explains too little of the data)"
+            warnings.append(f"flight: the rotor-speed delay is not estimated: the model explains "
+                            f"too little of the data (R² {r2_delay:.2f} at zero delay); the "
+                            "stamps are taken as they are")
+        elif o.max_delay_s > 0 and \
+                abs(delay) > o.max_delay_s - 0.05 * min(lg.flight.dt for lg in logs):
+            warnings.append(f"flight: the rotor-speed delay estimate reached the ±"
+                            f"{o.max_delay_s * 1e3:g} ms search limit ({delay * 1e3:.1f} ms); "
+                            "the rotor speeds and the IMU may not share a clock")
+    for lg in logs:
+        lg.set_delay(delay)
     for lg in logs:
         if lg.speed_source == "commanded":
             warnings.append(f"{lg.flight.path}: no measured rotor speeds: commanded speeds "
@@ -401,7 +542,9 @@ def identify_flight(
             parameters=tuple(keys if hover == "k_t" else ("mass",)),
             fit=quality(design.subset(~hold), fit.theta, fit.condition_number),
             holdout=quality(design.subset(hold), fit.theta) if np.any(hold) else None,
-            method=method_record(fit, cutoff_hz=logs[0].cutoff),
+            method=method_record(fit, cutoff_hz=logs[0].cutoff,
+                                 speed_delay_s=round(delay, 6),
+                                 delays=delay_how),
             frame="fit_thrust"))
         frames["fit_thrust"] = _frame(design, hold, fit, logs)
 
@@ -432,14 +575,7 @@ def identify_flight(
         idx = np.flatnonzero(lg.use)
         if idx.size == 0:
             continue
-        om, omdot, v = lg.om[idx], lg.omdot[idx], lg.v[idx]
-        blk = _inertia_block(omdot, full)
-        # ω × (𝓘 ω) = S(ω) 𝓘 ω
-        blk = blk + np.einsum("nij,njk->nik", _skew_rows(om), _inertia_block(om, full))
-        X = np.zeros((idx.size, 3, len(keys)))
-        X[:, :, :q] = blk
-        if o.cog:
-            X[:, :, q:] = mass * _skew_rows(v)
+        X = _rotational_regressors(lg, idx, full, o.cog, mass)
         nv = np.zeros_like(X)
         nv[:, :, :q] = _inertia_block(np.tile(lg.nv_omdot, (idx.size, 1)), full)
         y = _control_torque(vehicle, kt_rotor, lg.w2[idx], lg.wdot[idx])
@@ -518,6 +654,8 @@ def identify_flight(
                              cog_torque=o.cog_torque,
                              propagated=[k for j, k in enumerate(up_keys) if up_var[j, j] > 0],
                              errors_in_variables="bias-compensated for the gyro noise in ω̇",
+                             speed_delay_s=round(delay, 6),
+                             delays=delay_how,
                              tilt_rms_deg=round(max(lg.tilt_rms_deg for lg in logs), 2)),
         frame="fit_inertia"))
     frames["fit_inertia"] = _frame(design, hold, fit, logs)

@@ -1,7 +1,7 @@
 name: coaxial-hexacopter
 mass: 2.445
-inertia: [0.03035906967753286, 0.03151942400144659, 0.04480926032501211]
-cog: [0.00044847069219901937, -0.00012462988553206243, 0.0006027363177626751]
+inertia: [0.030626508370936827, 0.031582967080877745, 0.04500153836408745]
+cog: [0.00044470370346757425, -0.00012030625255509845, 0.0007217637388063067]
 air_density: 1.225
 rotors:
 - position: [0.1375, 0.238157, -0.05]
@@ -51,7 +51,7 @@ ft_sensor:
 topics: {velocity: '/mocap/twist:twist.linear', rotor_current: '/motor_current:current'}
 identification:
   tool: wrenchid 0.1.0
-  created: '2026-12-13T16:20:53+00:00'
+  created: '2026-12-13T16:29:33+00:00'
   modes: [flight]
   options: {holdout: 0.3, loss: linear, cutoff_hz: null, rotor_inertia: auto, tare: auto,
     inertia: diagonal, hover: auto, cog: true, cog_torque: gravity}
@@ -64,52 +64,52 @@ identification:
     (errors in variables)
   parameters:
     inertia.xx:
-      value: 0.03035907
+      value: 0.030626508
       unit: kg·m²
-      std_error: 0.0002041
-      ci95: [0.029942688, 0.030775452]
+      std_error: 4.672e-05
+      ci95: [0.030528953, 0.030724064]
       fit: flight.inertia
-      std_error_naive: 0.0001517
+      std_error_naive: 2.305e-05
       prior: 0.0306
     inertia.yy:
-      value: 0.031519424
+      value: 0.031582967
       unit: kg·m²
-      std_error: 0.0001994
-      ci95: [0.031103176, 0.031935672]
+      std_error: 3.542e-05
+      ci95: [0.031508686, 0.031657248]
       fit: flight.inertia
-      std_error_naive: 0.0001531
+      std_error_naive: 2.093e-05
       prior: 0.0316
     inertia.zz:
-      value: 0.04480926
+      value: 0.045001538
       unit: kg·m²
-      std_error: 0.000277
-      ci95: [0.044247699, 0.045370822]
+      std_error: 0.0001755
+      ci95: [0.044626481, 0.045376595]
       fit: flight.inertia
-      std_error_naive: 0.000277
+      std_error_naive: 0.0001346
       prior: 0.045
     cog.x:
-      value: 0.00044847069
+      value: 0.0004447037
       unit: m
-      std_error: 7.942e-05
-      ci95: [0.0002873226, 0.00060961878]
+      std_error: 1.34e-05
+      ci95: [0.00041684656, 0.00047256084]
       fit: flight.inertia
-      std_error_naive: 4.925e-05
+      std_error_naive: 6.903e-06
       prior: 0.000439
     cog.y:
-      value: -0.00012462989
+      value: -0.00012030625
       unit: m
-      std_error: 7.283e-05
-      ci95: [-0.00027097924, 2.1719472e-05]
+      std_error: 1.156e-05
+      ci95: [-0.00014434308, -9.6269429e-05]
       fit: flight.inertia
-      std_error_naive: 4.276e-05
+      std_error_naive: 6.696e-06
       prior: -0.000118
     cog.z:
-      value: 0.00060273632
+      value: 0.00072176374
       unit: m
-      std_error: 0.0005107
-      ci95: [-0.0004328309, 0.0016383035]
+      std_error: 5.491e-05
+      ci95: [0.00060630227, 0.0008372252]
       fit: flight.inertia
-      std_error_naive: 0.0002096
+      std_error_naive: 2.991e-05
       prior: 0.000642
   fits:
     flight.inertia:
@@ -119,36 +119,38 @@ identification:
       fit:
         samples: 405
         rows: 1215
-        r2: {mx: 0.990954, my: 0.99099, mz: 0.983946}
-        rms_residual: {mx: 0.0207044, my: 0.0240724, mz: 0.0135394}
-        r2_mean: 0.98863
-        condition_number: 1.58262
+        r2: {mx: 0.999793, my: 0.999838, mz: 0.991073}
+        rms_residual: {mx: 0.00312906, my: 0.00322688, mz: 0.0100947}
+        r2_mean: 0.996902
+        condition_number: 1.57976
       holdout:
         samples: 174
         rows: 522
-        r2: {mx: 0.991094, my: 0.989868, mz: 0.987689}
-        rms_residual: {mx: 0.0328987, my: 0.0136176, mz: 0.0130203}
-        r2_mean: 0.98955
+        r2: {mx: 0.999913, my: 0.999543, mz: 0.99227}
+        rms_residual: {mx: 0.00325457, my: 0.00288744, mz: 0.01034}
+        r2_mean: 0.997242
         condition_number: 1.61319
       method:
         estimator: weighted least squares
         standard_errors: batch means over contiguous time blocks (sandwich), Student
           t with each parameter's effective degrees of freedom
-        blocks: 50
-        dof: 49
-        dof_effective: {inertia.xx: 31.0, inertia.yy: 19.8, inertia.zz: 36.3, cog.x: 35.5,
-          cog.y: 49.0, cog.z: 36.2}
-        block_samples: 8.1
-        correlation_samples: 1.39
-        se_inflation_vs_naive: {inertia.xx: 1.35, inertia.yy: 1.3, inertia.zz: 1.0,
-          cog.x: 1.61, cog.y: 1.7, cog.z: 2.44}
-        channel_sigma: {mx: 0.0207, my: 0.02407, mz: 0.01354}
+        blocks: 22
+        dof: 21
+        dof_effective: {inertia.xx: 19.7, inertia.yy: 18.4, inertia.zz: 14.5, cog.x: 21.0,
+          cog.y: 21.0, cog.z: 17.8}
+        block_samples: 18.4
+        correlation_samples: 4.47
+        se_inflation_vs_naive: {inertia.xx: 2.03, inertia.yy: 1.69, inertia.zz: 1.3,
+          cog.x: 1.94, cog.y: 1.73, cog.z: 1.84}
+        channel_sigma: {mx: 0.003129, my: 0.003227, mz: 0.01009}
         outlier_rows: 0
         cutoff_hz: 10.0
         inertia: diagonal
         cog_torque: gravity
         propagated: []
         errors_in_variables: bias-compensated for the gyro noise in ω̇
+        speed_delay_s: 0.005042
+        delays: estimated
         tilt_rms_deg: 15.37
   data:
   - path: datasets/excitation/log.mcap
