@@ -137,3 +137,21 @@ def test_a_misspelt_stream_override_is_said() -> None:
     assert len(msgs) == 1 and "'imuu'" in msgs[0]
     ok = open_log(log, ReadOptions(topics=parse_topic_overrides(["imu2=/imu"])))
     assert not [i for i in ok.issues if "did you mean" in i.message]  # a second IMU, not a slip
+
+
+def test_comma_separated_numbers_are_parsed_or_refused_by_name() -> None:
+    """``--k-force 40,40,60`` and ``--normal=-1,0,0`` go through one parser: the count, the
+    finiteness and (for gains) the sign are checked, and the message names the option."""
+    from wrenchid.cli.common import parse_numbers
+    from wrenchid.cli.replay_cmd import parse_gain
+    from wrenchid.errors import ConfigError
+
+    assert parse_gain("50", "--k-force") == 50.0
+    assert parse_gain(" 40, 40 ,60", "--k-force") == (40.0, 40.0, 60.0)
+    assert parse_numbers("-1,0,0", "--normal", (3,), what="X,Y,Z") == [-1.0, 0.0, 0.0]
+    for text in ("40,40", "a", "nan", "0", "-5", "1,,2", ""):
+        with pytest.raises(ConfigError, match=r"^--k-force: expected 1 or 3 positive numbers"):
+            parse_gain(text, "--k-force")
+    for text in ("1,0", "1,0,inf", "x,y,z"):
+        with pytest.raises(ConfigError, match=r"^--normal: expected 3 numbers X,Y,Z, got"):
+            parse_numbers(text, "--normal", (3,), what="X,Y,Z")

@@ -20,7 +20,14 @@ __all__ = [
     "StreamMissing",
     "VehicleError",
     "WrenchidError",
+    "one_line",
 ]
+
+
+def one_line(text: str) -> str:
+    """A message on one line: a text that spans several (a YAML parser's context, a library's
+    traceback-like detail) is joined with '; ', each line stripped."""
+    return "; ".join(ln.strip() for ln in text.splitlines() if ln.strip())
 
 
 class WrenchidError(Exception):

@@ -247,6 +247,15 @@ def test_flight_log_without_rotor_speeds_is_refused(truth: Vehicle) -> None:
         identify_flight([replace(fl, data=data)], truth)  # type: ignore[type-var]
 
 
+def test_flight_log_without_attitude_is_refused_naming_the_stream(truth: Vehicle) -> None:
+    fl = _flight(EXCITATION, truth)
+    data = {k: v for k, v in fl.data.items() if k != "attitude"}  # type: ignore[attr-defined]
+    with pytest.raises(StreamMissing, match=r"log\.mcap: flight identification \(gyro, "
+                                            r"accelerometer and attitude\) needs stream\(s\) "
+                                            r"attitude, .*present: .*imu.*--topic"):
+        identify_flight([replace(fl, data=data)], truth)  # type: ignore[type-var]
+
+
 # ---- real Crazyflie flights (nanodrone-sysid-benchmark) -------------------------------------
 
 AUTHORS_KT = 3.72e-8

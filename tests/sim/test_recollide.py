@@ -197,7 +197,7 @@ def test_vehicle_and_normal_options(replayed, tmp_path: Path) -> None:
     assert meta["plane_normal"] == [-1.0, 0.0, 0.0]
     r = run("simulate", "collision", "--from", str(d), "--vehicle", str(HB_PATH),
             "--normal=-1,0", "-o", str(tmp_path / "z"))
-    assert r.returncode == 2 and "--normal: expected three numbers X,Y,Z" in r.stderr
+    assert r.returncode == 2 and "--normal: expected 3 numbers X,Y,Z" in r.stderr
     r = run("simulate", "collision", "--from", str(d), "--vehicle", str(HB_PATH),
             "--normal=0,0,0", "-o", str(tmp_path / "z"))
     assert r.returncode == 2 and "--normal: expected a non-zero vector" in r.stderr

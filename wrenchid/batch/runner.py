@@ -67,7 +67,7 @@ from wrenchid.batch.inputs import (
     output_names,
 )
 from wrenchid.digest import file_sha256
-from wrenchid.errors import ConfigError, WrenchidError
+from wrenchid.errors import ConfigError, WrenchidError, one_line
 from wrenchid.replay import ReplayOptions
 from wrenchid.vehicle import Vehicle, load_vehicle
 
@@ -192,8 +192,8 @@ class LogOutcome:
 
 
 def _one_line(err: BaseException) -> str:
-    text = " ".join(str(err).split())
-    return text or type(err).__name__
+    """The error on one line (as the command line prints it), or its type when it says nothing."""
+    return one_line(str(err)) or type(err).__name__
 
 
 def _failed(task: LogTask, err: BaseException, retry: bool, t0: float,

@@ -15,7 +15,7 @@ from typing import Annotated
 import typer
 
 from wrenchid import __version__
-from wrenchid.errors import WrenchidError
+from wrenchid.errors import WrenchidError, one_line
 
 __all__ = ["COMMANDS", "app", "main"]
 
@@ -72,10 +72,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         status = app(args=argv, prog_name="wrenchid", standalone_mode=False)
     except WrenchidError as err:
-        sys.stderr.write(f"wrenchid: error: {_one_line(str(err))}\n")
+        sys.stderr.write(f"wrenchid: error: {one_line(str(err))}\n")
         return 2
     except OSError as err:  # the file system refused: a read-only or full disk, a bad path
-        sys.stderr.write(f"wrenchid: error: {_one_line(_os_error(err))}\n")
+        sys.stderr.write(f"wrenchid: error: {one_line(_os_error(err))}\n")
         return 2
     except typer.Exit as err:
         return int(err.exit_code or 0)
@@ -122,17 +122,10 @@ def _click_exceptions() -> tuple[type[BaseException], ...]:
 def _usage_line(err: BaseException) -> str:
     """A usage error as one line: the message, and where to find the command's help."""
     fmt = getattr(err, "format_message", None)
-    text = _one_line(fmt() if callable(fmt) else str(err))
+    text = one_line(fmt() if callable(fmt) else str(err))
     ctx = getattr(err, "ctx", None)
     path = getattr(ctx, "command_path", None) if ctx is not None else None
     return f"{text} (see {path} -h)" if isinstance(path, str) and path else text
-
-
-def _one_line(text: str) -> str:
-    """A message on one line: a library or parser text that spans several (a YAML parser's
-    context, say) is joined with '; '."""
-    parts = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    return "; ".join(parts)
 
 
 def _os_error(err: OSError) -> str:

@@ -9,6 +9,7 @@ from typing import Annotated, Literal
 
 import typer
 
+from wrenchid.errors import ConfigError
 from wrenchid.recording import Issue, ReadOptions
 from wrenchid.vehicle import Vehicle, load_vehicle
 
@@ -17,6 +18,7 @@ __all__ = [
     "StrictOpt",
     "TopicOpt",
     "VehicleOpt",
+    "parse_numbers",
     "read_options",
     "report_issues",
     "warn",
@@ -52,6 +54,33 @@ VehicleOpt = Annotated[
 ]
 
 _FRAMES = ("auto", "ros", "ned")
+
+
+def parse_numbers(text: str, option: str, sizes: tuple[int, ...], *, positive: bool = False,
+                  what: str = "") -> list[float]:
+    """Comma-separated finite numbers (``50`` or ``40,40,60``), as many as one of ``sizes``,
+    all > 0 when ``positive``; a ConfigError naming ``option`` and what was expected otherwise.
+
+    Args:
+        text: the option's value.
+        option: the option's name, for the message (``--k-force``).
+        sizes: the accepted counts.
+        positive: require every number to be above zero.
+        what: how the message describes the value, e.g. ``"(1/s)"`` or ``"X,Y,Z"``.
+    """
+    import math
+
+    counts = " or ".join(str(n) for n in sizes)
+    kind = "positive numbers" if positive else "numbers"
+    expected = f"{option}: expected {counts} {kind}{' ' + what if what else ''}, got {text!r}"
+    try:
+        vals = [float(p.strip()) for p in text.split(",")]
+    except ValueError:
+        raise ConfigError(expected) from None
+    if len(vals) not in sizes or not all(math.isfinite(v) and (v > 0 or not positive)
+                                         for v in vals):
+        raise ConfigError(expected)
+    return vals
 
 
 def warn(message: str) -> None:

@@ -8,7 +8,7 @@ from typing import Annotated, Any
 
 import typer
 
-from wrenchid.cli.common import FrameOpt, StrictOpt, TopicOpt, VehicleOpt, warn
+from wrenchid.cli.common import FrameOpt, StrictOpt, TopicOpt, VehicleOpt, parse_numbers, warn
 from wrenchid.detect import DetectorConfig
 from wrenchid.errors import ConfigError
 from wrenchid.estimate import EstimatorGains
@@ -44,14 +44,7 @@ DETECTOR_KEYS: dict[str, str] = {
 
 def parse_gain(text: str, option: str) -> float | tuple[float, float, float]:
     """``50`` or ``40,40,60`` as gains (1/s); ConfigError naming ``option`` otherwise."""
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        raise ConfigError(f"{option}: expected 1 or 3 positive numbers (1/s), got {text!r}"
-                          ) from None
-    if len(vals) not in (1, 3) or not all(math.isfinite(v) and v > 0 for v in vals):
-        raise ConfigError(f"{option}: expected 1 or 3 positive numbers (1/s), got {text!r}")
+    vals = parse_numbers(text, option, (1, 3), positive=True, what="(1/s)")
     return vals[0] if len(vals) == 1 else (vals[0], vals[1], vals[2])
 
 

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from wrenchid.cli.common import parse_numbers
 from wrenchid.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -191,7 +192,8 @@ def register(app: typer.Typer) -> None:
                 noun = "scenarios" if len(names) > 1 else "scenario"
                 raise ConfigError(f"{flag}: applies to the {which} {noun}, not {scenario}")
             if name == "normal":
-                options[name] = _triple(str(value), "--normal")
+                options[name] = tuple(parse_numbers(str(value), "--normal", (3,),
+                                                    what="X,Y,Z"))
             elif name not in ("from", "event"):
                 options[name] = value
         v = load_vehicle(vehicle) if vehicle is not None else None
@@ -246,20 +248,6 @@ def register(app: typer.Typer) -> None:
             size = _size(p)
             lines.append(f"  {key:9s} {p}  ({size / 1e6:.2f} MB)")
         typer.echo("\n".join(lines))
-
-
-def _triple(text: str, flag: str) -> tuple[float, float, float]:
-    """``X,Y,Z`` as three finite numbers, or a ConfigError naming ``flag``."""
-    import math
-
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        vals = []
-    if len(vals) != 3 or not all(math.isfinite(x) for x in vals):
-        raise ConfigError(f"{flag}: expected three numbers X,Y,Z, got {text!r}")
-    return vals[0], vals[1], vals[2]
 
 
 def replayed_event(directory: Path, event_id: int | None, with_vehicle: bool = True,

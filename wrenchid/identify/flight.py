@@ -33,7 +33,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from wrenchid.align import Flight
-from wrenchid.errors import ConfigError, DataError, StreamMissing
+from wrenchid.errors import ConfigError, DataError
 from wrenchid.frames import GRAVITY
 from wrenchid.identify.inputs import rotor_inputs
 from wrenchid.identify.regression import Design, LinearFit, RankDeficient, fit_linear, quality
@@ -169,14 +169,8 @@ def _check(o: FlightOptions) -> None:
 def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
              sample0: int) -> _Log:
     where = str(flight.path or "log")
-    missing = [s for s in ("imu", "attitude") if not flight.has(s)]
-    if missing:
-        have = ", ".join(sorted(flight.data)) or "none"
-        raise StreamMissing(
-            f"{where}: flight identification needs the IMU (gyro and accelerometer) and the "
-            f"attitude; stream(s) {', '.join(missing)} not in the log (streams present: "
-            f"{have}); name them with --topic imu=TOPIC / attitude=TOPIC"
-        )
+    flight.require(("imu", "attitude"),
+                   "flight identification (gyro, accelerometer and attitude)")
     rot = rotor_inputs(flight, vehicle, "flight identification", n_rotors=vehicle.n_rotors)
     n = len(flight)
     rate = flight.rate_hz
