@@ -155,3 +155,15 @@ def test_comma_separated_numbers_are_parsed_or_refused_by_name() -> None:
     for text in ("1,0", "1,0,inf", "x,y,z"):
         with pytest.raises(ConfigError, match=r"^--normal: expected 3 numbers X,Y,Z, got"):
             parse_numbers(text, "--normal", (3,), what="X,Y,Z")
+
+
+def test_multi_line_messages_become_one_line_for_the_cli_and_the_batch() -> None:
+    """A library message over several lines (a YAML parser's context, say) is one line joined
+    with '; ', on stderr and in the batch's failures.csv alike; an empty one gives its type."""
+    from wrenchid.batch.runner import _one_line
+    from wrenchid.errors import one_line
+
+    text = "v.yaml: bad YAML\n  in line 3, column 7\n\n   expected ':'  \n"
+    assert one_line(text) == "v.yaml: bad YAML; in line 3, column 7; expected ':'"
+    assert _one_line(ValueError(text)) == one_line(text)
+    assert _one_line(KeyError()) == "KeyError"

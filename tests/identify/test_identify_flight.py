@@ -208,8 +208,8 @@ def test_rotor_speed_delay_is_the_latency_plus_half_an_esc_period(
     res = identify_flight([fl], v)  # type: ignore[list-item]
     method = next(f for f in res.fits if f.name == "flight.inertia").method
     expected = ESC_LATENCY + 0.5 / rate - 0.5 / 500.0
-    assert method["delays"] == "estimated"
-    assert method["speed_delay_s"] == pytest.approx(expected, abs=5e-4)
+    assert method["delays"] == ["estimated"]
+    assert method["speed_delay_s"][0] == pytest.approx(expected, abs=5e-4)
     errs, inside = _inertia_errors(res, v)
     raw_errs, _ = _inertia_errors(
         identify_flight([fl], v, FlightOptions(delay_s=0.0)), v)  # type: ignore[list-item]
@@ -226,16 +226,68 @@ def test_rotor_speed_delay_is_the_latency_plus_half_an_esc_period(
 
 
 def test_a_given_delay_is_used_and_recorded(esc_flights: dict[float, Path]) -> None:
+    """A known delay is applied (the fit differs from the stamps as logged and agrees with the
+    estimated 8.09 ms within a few hundredths of a percent) and recorded as given."""
     d = esc_flights[100.0]
     v = load_vehicle(d / "vehicle.yaml")
     fl = _flight(d, v)
-    res = identify_flight([fl], v, FlightOptions(delay_s=0.008))  # type: ignore[list-item]
-    method = next(f for f in res.fits if f.name == "flight.inertia").method
-    assert method["delays"] == "given" and method["speed_delay_s"] == 0.008
+    given = identify_flight([fl], v, FlightOptions(delay_s=0.008))  # type: ignore[list-item]
+    method = next(f for f in given.fits if f.name == "flight.inertia").method
+    assert method["delays"] == ["given"] and method["speed_delay_s"] == [0.008]
+    raw = identify_flight([fl], v, FlightOptions(delay_s=0.0))  # type: ignore[list-item]
+    found = identify_flight([fl], v)  # type: ignore[list-item]
+    for ax in ("xx", "yy", "zz"):
+        k = f"inertia.{ax}"
+        g, r, e = (res.parameter(k).value for res in (given, raw, found))
+        assert abs(g - r) > 0.005 * r
+        assert g == pytest.approx(e, rel=5e-4)
     with pytest.raises(ConfigError, match="max_delay_s"):
         identify_flight([fl], v, FlightOptions(max_delay_s=-1.0))  # type: ignore[list-item]
     with pytest.raises(ConfigError, match="delay_s"):
         identify_flight([fl], v, FlightOptions(delay_s=float("nan")))  # type: ignore[list-item]
+
+
+def test_each_log_gets_its_own_delay(esc_flights: dict[float, Path]) -> None:
+    """Two flights whose ESC telemetry runs at 250 and 50 Hz: each gets its own delay (5 and
+    13 ms), and the pooled inertia stays as close as the better log's alone allows."""
+    flights, v = [], None
+    for rate in (250.0, 50.0):
+        v = load_vehicle(esc_flights[rate] / "vehicle.yaml")
+        flights.append(_flight(esc_flights[rate], v))
+    assert v is not None
+    res = identify_flight(flights, v)  # type: ignore[arg-type]
+    method = next(f for f in res.fits if f.name == "flight.inertia").method
+    assert method["delays"] == ["estimated", "estimated"]
+    got = method["speed_delay_s"]
+    assert got[0] == pytest.approx(0.005, abs=5e-4) and got[1] == pytest.approx(0.013, abs=5e-4)
+    errs, _ = _inertia_errors(res, v)
+    assert max(errs) < 0.015
+
+
+def test_delay_search_limit_is_reached_and_said(esc_flights: dict[float, Path]) -> None:
+    """With a 3 ms search range the 5 ms delay of the 250 Hz flight lies outside: the estimate
+    stops at the limit and a warning says so (the grid includes both ends)."""
+    d = esc_flights[250.0]
+    v = load_vehicle(d / "vehicle.yaml")
+    res = identify_flight([_flight(d, v)], v, FlightOptions(max_delay_s=0.003))  # type: ignore[list-item]
+    method = next(f for f in res.fits if f.name == "flight.inertia").method
+    assert method["speed_delay_s"] == [pytest.approx(0.003, abs=1e-4)]
+    assert any("search limit" in w for w in res.warnings)
+    none = identify_flight([_flight(d, v)], v, FlightOptions(max_delay_s=0.0))  # type: ignore[list-item]
+    method = next(f for f in none.fits if f.name == "flight.inertia").method
+    assert method["speed_delay_s"] == [0.0] and method["delays"][0].startswith("not estimated")
+
+
+def test_delay_is_estimated_without_k_t(esc_flights: dict[float, Path]) -> None:
+    """A vehicle file without k_T: the thrust balance gives k_T and the delay is still found on
+    eq. (2) (the thrust balance's x and y channels carry no rotor regressor)."""
+    d = esc_flights[250.0]
+    v = load_vehicle(d / "vehicle.yaml")
+    bare = replace(v, propulsion={g: replace(p, k_t=None) for g, p in v.propulsion.items()})
+    res = identify_flight([_flight(d, v)], bare)  # type: ignore[list-item]
+    method = next(f for f in res.fits if f.name == "flight.inertia").method
+    assert method["delays"] == ["estimated"]
+    assert method["speed_delay_s"][0] == pytest.approx(0.005, abs=5e-4)
 
 
 def test_flight_log_without_rotor_speeds_is_refused(truth: Vehicle) -> None:
@@ -286,12 +338,12 @@ def test_crazyflie_thrust_coefficient_and_inertia(shared_data: Path) -> None:
         "*.parquet"))
     assert len(files) == 3
     res = identify(files, crazyflie(with_kt=False), IdentifyOptions(mode="flight"))
-    # the torque model explains little of these flights (R² below 0.2), so the residual says
+    # eq. (2) explains little of these flights' torques (R² below 0.2), so its residual says
     # nothing about the telemetry's timing: the delay is not estimated, and that is said
     method = next(f for f in res.results[0].fits if f.name == "flight.inertia").method
-    assert method["speed_delay_s"] == 0.0
-    assert method["delays"].startswith("not estimated")
-    assert any("delay is not estimated" in w for w in res.results[0].warnings)
+    assert method["speed_delay_s"] == [0.0, 0.0, 0.0]
+    assert all(n.startswith("not estimated (eq. 2") for n in method["delays"])
+    assert sum("delay is not estimated: eq. (2)" in w for w in res.results[0].warnings) == 3
     kt = res.parameter("propulsion.main.k_t")
     assert kt.value == pytest.approx(AUTHORS_KT, rel=0.10)
     assert kt.ci95[0] < kt.value < kt.ci95[1]

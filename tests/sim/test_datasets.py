@@ -76,8 +76,9 @@ def test_bundled_logs_read_alike_by_mcap_rosbags_and_wrenchid(name):
 
 
 def test_compact_truth_keeps_what_the_issue_names():
-    """The compact truth keeps the true external wrench, contacts, planes and reflex state; the
-    drag part it leaves out is the external wrench minus the parts it keeps."""
+    """The compact truth keeps the true external wrench, contacts, planes and reflex state (what
+    issue #3 names) and the wind; the external force it keeps is the wind's drag in calm
+    hover before the wall."""
     t = pq.read_table(DATASETS_DIR / "wind_wall" / "truth.parquet").to_pandas()
     for c in ("t", "t_ns", "x", "qw", "fe_x", "me_z", "f_contact_x", "contact",
               "contact_point_x", "contact_world_x", "plane_nx", "plane_px", "reflex", "cd",
@@ -108,8 +109,18 @@ def test_full_variant_has_every_truth_column(tmp_path):
     assert main([str(tmp_path), name, "--full"]) == 0
     full = pq.read_table(tmp_path / name / "truth.parquet").to_pandas()
     compact = pq.read_table(DATASETS_DIR / name / "truth.parquet").to_pandas()
-    assert set(compact.columns) < set(full.columns)
-    assert {"w0", "wdot_mean0", "i0", "tau_fz", "cmd_fz", "est_fe_x", "f_wind_x"} <= set(full)
+    from wrenchid.sim.truth import COMPACT_DROPPED
+
+    assert [c for c in full.columns if not COMPACT_DROPPED.match(c)] == list(compact.columns)
+    # every column of the module table: 4 rotors of each rotor family, 6 of each wrench family
+    dropped = [c for c in full.columns if COMPACT_DROPPED.match(c)]
+    for family in ("w", "wdot", "u", "i", "w_mean", "wdot_mean", "i_mean"):
+        assert [c for c in dropped if c.rstrip("0123456789") == family] == \
+            [f"{family}{k}" for k in range(4)], family
+    for prefix, n in (("tau_", 6), ("cmd_", 6), ("est_", 6), ("hp_", 3),
+                      ("specific_force_", 3), ("gyro_", 3), ("f_wind_", 3), ("m_wind_", 3)):
+        assert sum(c.startswith(prefix) for c in dropped) == n, prefix
+    assert len(dropped) == 7 * 4 + 6 * 3 + 3 * 5
     for c in ("fe_z", "z", "t"):
         np.testing.assert_allclose(full[c], compact[c], rtol=1e-5, atol=1e-6, err_msg=c)
     # the drag part left out of the compact truth is fe minus the parts kept
@@ -117,14 +128,45 @@ def test_full_variant_has_every_truth_column(tmp_path):
     np.testing.assert_allclose(full["f_wind_z"], full["fe_z"] - rest, atol=1e-5)
 
 
-def test_dataset_command_refuses_unknown_names_and_options(tmp_path, capsys):
+def test_dataset_command_refuses_unknown_names_and_options(tmp_path, capsys, monkeypatch):
     from wrenchid.sim.datasets import main
 
-    assert main([str(tmp_path), "nosuch"]) == 2
-    assert main([str(tmp_path), "--fast"]) == 2
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    assert main([str(out), "nosuch"]) == 2
+    assert main([str(out), "--fast"]) == 2
+    assert main(["stand"]) == 2         # a dataset name where OUT_DIR goes
+    assert main(["--full"]) == 2        # the complete truth never replaces the bundled one
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 2 and "unknown dataset 'nosuch'" in err[0] and "--fast" in err[1]
+    assert len(err) == 4
+    assert err[0].startswith("wrenchid.sim.datasets: NAME: expected one of excitation, ")
+    assert err[0].endswith("got 'nosuch'")
+    assert err[1] == ("wrenchid.sim.datasets: expected [OUT_DIR] [NAME...] [--full], got "
+                      "option '--fast'")
+    assert "OUT_DIR: expected a directory, got the dataset name 'stand'" in err[2]
+    assert err[3].startswith("wrenchid.sim.datasets: --full: expected an OUT_DIR")
     assert not any(tmp_path.iterdir())
+
+
+def test_dataset_sensor_rates_are_the_documented_ones():
+    """The rates docs/simulate.md gives: flights IMU 500 Hz, motion capture, ESC and commands
+    100 Hz (the excitation flight's ESC 250 Hz); the stand F/T and ESC 500 Hz, commands 100 Hz."""
+    from mcap.reader import make_reader
+
+    def rates(name):
+        with (DATASETS_DIR / name / "log.mcap").open("rb") as fh:
+            s = make_reader(fh).get_summary()
+        dur = (s.statistics.message_end_time - s.statistics.message_start_time) * 1e-9
+        return {s.channels[c].topic: round(n / dur, -1)
+                for c, n in s.statistics.channel_message_counts.items()}
+
+    for name in ("multi_collision", "wind_wall", "takeoff_landing", "excitation"):
+        esc = 250.0 if name == "excitation" else 100.0
+        assert rates(name) == {"/imu": 500.0, "/mocap/pose": 100.0, "/mocap/twist": 100.0,
+                               "/motor_speed": esc, "/motor_current": esc,
+                               "/command/motor_speed": 100.0}, name
+    assert rates("stand") == {"/ft_sensor/wrench": 500.0, "/motor_speed": 500.0,
+                              "/motor_current": 500.0, "/command/motor_speed": 100.0}
 
 
 def test_the_command_reproduces_a_bundled_dataset(tmp_path):

@@ -47,6 +47,7 @@ from wrenchid.identify.result import (
     scaled,
 )
 from wrenchid.identify.signals import (
+    best_shift,
     chosen_cutoff,
     contiguous_holdout,
     derivative,
@@ -85,8 +86,8 @@ class FlightOptions:
         hover: ``auto`` (fit k_T of groups without one), ``k_t`` (always refit k_T), ``mass``
             (fit the mass with the vehicle's k_T) or ``none``.
         cog_torque: ``gravity`` (eq. (2): 𝓜 g r_g × Rᵀe3) or ``accelerometer`` (−𝓜 r_g × a).
-        delay_s: delay of the rotor-speed telemetry behind the IMU (s); None estimates it (the
-            shift within ±``max_delay_s`` that best fits the data, as the stand mode does).
+        delay_s: delay of the rotor-speed telemetry behind the IMU (s), for every log; None
+            estimates it per log (the shift within ±``max_delay_s`` that best fits eq. (2)).
         max_delay_s: search range of the delay estimate (s).
     """
 
@@ -121,25 +122,33 @@ class _Log:
     tilt_rms_deg: float
     cutoff: float
     speed_source: str
-    speed_full: FloatArray  # (n_full, N) rotor speeds on the flight's grid, gaps filled
+    full: dict[str, FloatArray]  # full-rate filtered rotor signals w, w2, wdot (N columns)
     sel: NDArray[np.intp]   # the grid samples kept
     delay: float = 0.0      # rotor-speed delay applied (s)
+    delay_note: str = "estimated"  # how the delay was obtained
 
     def set_delay(self, delay: float) -> None:
-        """Filter the rotor speeds as if stamped ``delay`` s earlier.
+        """Read the filtered rotor signals as if the speeds were stamped ``delay`` s earlier.
 
         Telemetry logged late by δ shows at time t what happened at t − δ, so the value that
         belongs to t is the logged one at t + δ. An ESC sample that is the mean over its period
-        also sits half a period behind its stamp; the delay found includes that.
+        also sits half a period behind its stamp; the delay found includes that. The low-pass
+        and the derivative are linear and time-invariant, so shifting the filtered signals is
+        filtering the shifted speeds (away from the ends, which are not fitted).
         """
-        speed = self.speed_full
-        if delay != 0.0:
-            t = self.flight.t
-            speed = np.empty_like(self.speed_full)
-            for j in range(speed.shape[1]):
-                speed[:, j] = np.interp(t + delay, t, self.speed_full[:, j])
-        w_f, w2, wdot = _rotor_signals(speed, self.flight.rate_hz, self.cutoff, self.flight.dt)
-        self.speed, self.w2, self.wdot = w_f[self.sel], w2[self.sel], wdot[self.sel]
+        t = self.flight.t
+        ts = t[self.sel] + delay
+
+        def at(x: FloatArray) -> FloatArray:
+            if delay == 0.0:
+                return x[self.sel]
+            out = np.empty((ts.size, x.shape[1]))
+            for j in range(x.shape[1]):
+                out[:, j] = np.interp(ts, t, x[:, j])
+            return out
+
+        self.speed, self.w2, self.wdot = at(self.full["w"]), at(self.full["w2"]), \
+            at(self.full["wdot"])
         self.delay = delay
 
 
@@ -226,8 +235,9 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
             sat |= np.any((u >= 0.995) | (u <= 0.005), axis=1) & ~idle
     sat = dilate(sat, max(round(0.1 * rate), 1))
     excluded["saturated"] = int(np.count_nonzero(sat & ~ground))
-    # the filter's edge transients, and room for a telemetry delay of up to max_delay_s
-    edge = max(math.ceil(2.0 * rate / cutoff), 2, math.ceil(o.max_delay_s * rate) + 1)
+    # the filter's edge transients plus the reach of the rotor-speed delay (searched or given)
+    reach = max(o.max_delay_s, abs(o.delay_s or 0.0))
+    edge = max(math.ceil(2.0 * rate / cutoff), 2) + math.ceil(reach * rate) + 1
     near = dilate(bad, edge)
     near[:edge] = True
     near[-edge:] = True
@@ -246,7 +256,7 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
         omdot=omdot[sel], v=v[sel], w2=w2[sel], wdot=wdot[sel], speed=w_f[sel], use=use[sel],
         hold=hold[sel], sample0=sample0, excluded=excluded, nv_omdot=nv_omdot,
         tilt_rms_deg=float(np.sqrt(np.mean(tilt**2))), cutoff=cutoff, speed_source=rot.source,
-        speed_full=speed, sel=sel,
+        full={"w": w_f, "w2": w2, "wdot": wdot}, sel=sel,
     )
 
 
@@ -263,79 +273,64 @@ def _rotational_regressors(lg: _Log, idx: NDArray[np.intp], full: bool, cog: boo
     return out
 
 
-def _estimate_delay(logs: Sequence[_Log], vehicle: Vehicle, o: FlightOptions
-                    ) -> tuple[float, float]:
-    """The rotor-speed telemetry delay (s) that best explains the fitted samples: grid, then
-    golden section, on the residual of a plain least-squares fit of eq. (2) with the vehicle's
-    k_T (of the thrust balance when a group has no k_T).
+def _quick_k_t(lg: _Log, idx: NDArray[np.intp], vehicle: Vehicle) -> FloatArray:
+    """(N,) per-rotor k_T of the thrust balance 𝓜 a = Σ k_T ω² n at the stamps as logged, for a
+    vehicle file without k_T (a plain fit on the channels the thrust reaches)."""
+    X = np.stack([lg.w2[idx][:, vehicle.group_index(g)] @ vehicle.axes[vehicle.group_index(g)]
+                  for g in vehicle.groups], axis=-1)
+    y = vehicle.mass * lg.acc[idx]
+    rows = [c for c in range(3) if np.any(X[:, c, :] != 0)]
+    coef = np.linalg.lstsq(X[:, rows, :].reshape(-1, X.shape[2]), y[:, rows].reshape(-1),
+                           rcond=None)[0]
+    by_group = dict(zip(vehicle.groups, coef, strict=True))
+    return np.array([by_group[r.group] for r in vehicle.rotors])
 
-    Returns ``(delay, r2)`` with ``r2`` the smallest per-channel R² of that fit at zero delay:
-    where the model explains little of the torque (below 0.5) the residual's minimum says
-    nothing about timing, so the delay returned is 0.
+
+def _estimate_delay(lg: _Log, vehicle: Vehicle, o: FlightOptions
+                    ) -> tuple[float, dict[str, float]]:
+    """The rotor-speed telemetry delay (s) of one log that best explains its fitted samples.
+
+    The cost is the weighted residual of a plain least-squares fit of eq. (2) (each torque
+    channel weighted by the inverse variance of its measured torque, as the reported fit and
+    the stand mode weight theirs), with the vehicle's k_T or, without one, the thrust balance's
+    at the logged stamps. Returns ``(delay, r2)`` with ``r2`` the per-channel R² of that fit at
+    zero delay; where some channel's is below 0.5 the model explains too little for its residual
+    to tell the timing, and the delay returned is 0.
     """
+    idx = np.flatnonzero(lg.use & ~lg.hold)
+    lg.set_delay(0.0)
     kts = [vehicle.propulsion[r.group].k_t for r in vehicle.rotors]
-    rotational = all(k is not None for k in kts)
-    kt = np.array([k or 0.0 for k in kts])
-    channels = [0, 1, 2]
-    if rotational and any(vehicle.propulsion[g].k_q is None for g in vehicle.groups):
-        channels = [0, 1]
-    rows = [(lg, np.flatnonzero(lg.use & ~lg.hold)) for lg in logs]
-    rows = [(lg, idx) for lg, idx in rows if idx.size]
-    fixed = [_rotational_regressors(lg, idx, o.inertia == "full", o.cog, vehicle.mass)
-             for lg, idx in rows] if rotational else []
+    kt = (np.array(kts, dtype=float) if all(k is not None for k in kts)
+          else _quick_k_t(lg, idx, vehicle))
+    channels = [c for c in range(3)
+                if c < 2 or all(vehicle.propulsion[g].k_q is not None for g in vehicle.groups)]
+    X = _rotational_regressors(lg, idx, o.inertia == "full", o.cog, vehicle.mass)
 
-    def residuals(delay: float) -> tuple[FloatArray, FloatArray]:
-        """(rows, channels) residuals and measured values of the plain fit at ``delay``."""
-        xs, ys = [], []
-        for j, (lg, idx) in enumerate(rows):
-            lg.set_delay(delay)
-            if rotational:
-                X = fixed[j]
-                y = _control_torque(vehicle, kt, lg.w2[idx], lg.wdot[idx])
-            else:
-                X = np.stack([lg.w2[idx][:, vehicle.group_index(g)]
-                              @ vehicle.axes[vehicle.group_index(g)] for g in vehicle.groups],
-                             axis=-1)
-                y = vehicle.mass * lg.acc[idx]
-            xs.append(X[:, channels])
-            ys.append(y[:, channels])
-        X3 = np.concatenate(xs)
-        y2 = np.concatenate(ys)
-        X = X3.reshape(-1, X3.shape[2])
-        scale = np.linalg.norm(X, axis=0)
-        Xs = X / np.where(scale > 0, scale, 1.0)
-        coef = np.linalg.lstsq(Xs, y2.reshape(-1), rcond=None)[0]
-        res: FloatArray = y2 - (Xs @ coef).reshape(y2.shape)
-        return res, y2
+    def fit(delay: float) -> tuple[float, dict[str, float]]:
+        lg.set_delay(delay)
+        y = _control_torque(vehicle, kt, lg.w2[idx], lg.wdot[idx])
+        used = [c for c in channels if np.any(X[:, c, :] != 0) and float(np.var(y[:, c])) > 0]
+        w = np.array([1.0 / np.sqrt(float(np.var(y[:, c]))) for c in used])
+        A = (X[:, used, :] * w[None, :, None]).reshape(-1, X.shape[2])
+        b = (y[:, used] * w[None, :]).reshape(-1)
+        scale = np.linalg.norm(A, axis=0)
+        coef = np.linalg.lstsq(A / np.where(scale > 0, scale, 1.0), b, rcond=None)[0]
+        coef = coef / np.where(scale > 0, scale, 1.0)
+        res = y[:, used] - np.einsum("ncq,q->nc", X[:, used, :], coef)
+        ss = np.sum((y[:, used] - y[:, used].mean(axis=0)) ** 2, axis=0)
+        r2 = {_TORQUE[c]: float(1.0 - np.sum(res[:, j] ** 2) / ss[j])
+              for j, c in enumerate(used)}
+        return float(np.sum((res * w[None, :]) ** 2)), r2
 
-    def cost(delay: float) -> float:
-        r = residuals(delay)[0]
-        return float(np.sum(r * r))
-
-    r0, y0 = residuals(0.0)
-    ss = np.sum((y0 - y0.mean(axis=0)) ** 2, axis=0)
-    r2 = float(np.min(1.0 - np.sum(r0 * r0, axis=0) / np.where(ss > 0, ss, np.inf)))
-    if not r2 >= 0.5 or o.max_delay_s == 0.0:
+    if idx.size == 0:
+        return 0.0, {}
+    _, r2 = fit(0.0)
+    if not r2 or min(r2.values()) < 0.5:
         return 0.0, r2
-    dt = min(lg.flight.dt for lg in logs)
-    step = max(2.0 * dt, o.max_delay_s / 10.0)
-    grid = np.arange(-o.max_delay_s, o.max_delay_s + 0.5 * step, step)
-    costs = [cost(float(d)) for d in grid]
-    k = int(np.argmin(costs))
-    lo, hi = float(grid[max(k - 1, 0)]), float(grid[min(k + 1, grid.size - 1)])
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    fa, fb = cost(a), cost(b)
-    while hi - lo > 0.05 * dt:
-        if fa < fb:
-            hi, b, fb = b, a, fa
-            a = hi - g * (hi - lo)
-            fa = cost(a)
-        else:
-            lo, a, fa = a, b, fb
-            b = lo + g * (hi - lo)
-            fb = cost(b)
-    return 0.5 * (lo + hi), r2
+    dt = lg.flight.dt
+    delay = best_shift(lambda d: fit(d)[0], o.max_delay_s, max(2.0 * dt, o.max_delay_s / 10.0),
+                       0.05 * dt)
+    return delay, r2
 
 
 def _inertia_block(x: FloatArray, full: bool) -> FloatArray:
@@ -437,23 +432,33 @@ def identify_flight(
     params: list[ParameterEstimate] = []
     fits: list[FitRecord] = []
     frames: dict[str, pd.DataFrame] = {}
-    if o.delay_s is not None:
-        delay, delay_how = o.delay_s, "given"
-    else:
-        delay, r2_delay = _estimate_delay(logs, vehicle, o)
-        delay_how = "estimated"
-        if not r2_delay >= 0.5 and o.max_delay_s > 0:
-            delay_how = "not estimated (the model explains too little of the data)"
-            warnings.append(f"flight: the rotor-speed delay is not estimated: the model explains "
-                            f"too little of the data (R² {r2_delay:.2f} at zero delay); the "
+    for lg in logs:
+        if o.delay_s is not None:
+            lg.set_delay(float(o.delay_s))
+            lg.delay_note = "given"
+            continue
+        if lg.speed_source != "measured":
+            lg.delay_note = "not estimated (commanded speeds)"
+            lg.set_delay(0.0)
+            continue
+        if o.max_delay_s == 0.0:
+            lg.delay_note = "not estimated (max_delay_s = 0)"
+            lg.set_delay(0.0)
+            continue
+        delay, r2 = _estimate_delay(lg, vehicle, o)
+        lg.set_delay(delay)
+        if not r2 or min(r2.values()) < 0.5:
+            lg.delay_note = "not estimated (eq. 2 explains too little of the torque)"
+            shown = ", ".join(f"{k} {v:.2f}" for k, v in r2.items()) or "no fitted samples"
+            warnings.append(f"{lg.flight.path}: the rotor-speed delay is not estimated: eq. (2) "
+                            f"explains too little of the torque at zero delay (R² {shown}); the "
                             "stamps are taken as they are")
-        elif o.max_delay_s > 0 and \
-                abs(delay) > o.max_delay_s - 0.05 * min(lg.flight.dt for lg in logs):
-            warnings.append(f"flight: the rotor-speed delay estimate reached the ±"
+        elif abs(delay) >= o.max_delay_s - 0.05 * lg.flight.dt:
+            warnings.append(f"{lg.flight.path}: the rotor-speed delay estimate reached the ±"
                             f"{o.max_delay_s * 1e3:g} ms search limit ({delay * 1e3:.1f} ms); "
                             "the rotor speeds and the IMU may not share a clock")
-    for lg in logs:
-        lg.set_delay(delay)
+    delays = [round(lg.delay, 6) for lg in logs]
+    delay_notes = [lg.delay_note for lg in logs]
     for lg in logs:
         if lg.speed_source == "commanded":
             warnings.append(f"{lg.flight.path}: no measured rotor speeds: commanded speeds "
@@ -537,8 +542,7 @@ def identify_flight(
             fit=quality(design.subset(~hold), fit.theta, fit.condition_number),
             holdout=quality(design.subset(hold), fit.theta) if np.any(hold) else None,
             method=method_record(fit, cutoff_hz=logs[0].cutoff,
-                                 speed_delay_s=round(delay, 6),
-                                 delays=delay_how),
+                                 speed_delay_s=delays, delays=delay_notes),
             frame="fit_thrust"))
         frames["fit_thrust"] = _frame(design, hold, fit, logs)
 
@@ -648,8 +652,7 @@ def identify_flight(
                              cog_torque=o.cog_torque,
                              propagated=[k for j, k in enumerate(up_keys) if up_var[j, j] > 0],
                              errors_in_variables="bias-compensated for the gyro noise in ω̇",
-                             speed_delay_s=round(delay, 6),
-                             delays=delay_how,
+                             speed_delay_s=delays, delays=delay_notes,
                              tilt_rms_deg=round(max(lg.tilt_rms_deg for lg in logs), 2)),
         frame="fit_inertia"))
     frames["fit_inertia"] = _frame(design, hold, fit, logs)

@@ -18,6 +18,7 @@ from scipy import ndimage, signal
 
 __all__ = [
     "at_native_samples",
+    "best_shift",
     "contiguous_holdout",
     "default_cutoff",
     "derivative",
@@ -34,6 +35,44 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+
+def best_shift(cost: Callable[[float], float], bound: float, step: float,
+               tol: float) -> float:
+    """The shift in [−bound, bound] that minimises ``cost``: a grid that includes both ends with
+    a spacing of at most ``step``, then golden-section search between the best grid point's
+    neighbours down to ``tol`` (the telemetry-delay searches of the stand and flight modes).
+
+    Args:
+        cost: scalar cost of a shift (s).
+        bound: half-width of the search interval (s), > 0.
+        step: largest grid spacing (s), > 0.
+        tol: width at which the golden section stops (s), > 0.
+    """
+    import math
+
+    n = max(1, math.ceil(bound / step))
+    grid = np.linspace(-bound, bound, 2 * n + 1)
+    costs = [cost(float(d)) for d in grid]
+    k = int(np.argmin(costs))
+    lo, hi = float(grid[max(k - 1, 0)]), float(grid[min(k + 1, grid.size - 1)])
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = cost(a), cost(b)
+    while hi - lo > tol:
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = cost(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = cost(b)
+    best = 0.5 * (lo + hi)
+    # a minimum at an end of the interval stays there (the golden section cannot reach it)
+    if k in (0, grid.size - 1) and costs[k] <= min(fa, fb):
+        best = float(grid[k])
+    return best
 
 
 def default_cutoff(rate_hz: float, preferred_hz: float) -> float:

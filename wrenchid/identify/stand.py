@@ -47,6 +47,7 @@ from wrenchid.identify.result import (
 )
 from wrenchid.identify.signals import (
     at_native_samples,
+    best_shift,
     chosen_cutoff,
     contiguous_holdout,
     derivative,
@@ -557,24 +558,7 @@ def _estimate_delay(logs: Sequence[_Log], vehicle: Vehicle, groups: Sequence[str
         return _quick_cost(logs, vehicle, groups, kind)
 
     dt = min(lg.flight.dt for lg in logs)
-    step = max(2.0 * dt, max_delay / 10.0)
-    grid = np.arange(-max_delay, max_delay + 0.5 * step, step)
-    costs = [cost(float(d)) for d in grid]
-    k = int(np.argmin(costs))
-    lo, hi = float(grid[max(k - 1, 0)]), float(grid[min(k + 1, grid.size - 1)])
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    fa, fb = cost(a), cost(b)
-    while hi - lo > 0.05 * dt:
-        if fa < fb:
-            hi, b, fb = b, a, fa
-            a = hi - g * (hi - lo)
-            fa = cost(a)
-        else:
-            lo, a, fa = a, b, fb
-            b = lo + g * (hi - lo)
-            fb = cost(b)
-    return 0.5 * (lo + hi)
+    return best_shift(cost, max_delay, max(2.0 * dt, max_delay / 10.0), 0.05 * dt)
 
 
 def _excited_accel(logs: Sequence[_Log]) -> bool:

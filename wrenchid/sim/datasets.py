@@ -2,7 +2,7 @@
 
     python -m wrenchid.sim.datasets                  # rewrites datasets/<name>/ in the repository
     python -m wrenchid.sim.datasets OUT_DIR          # or anywhere else
-    python -m wrenchid.sim.datasets OUT_DIR --full   # the same logs with every truth column
+    python -m wrenchid.sim.datasets OUT_DIR --full   # the same logs, every truth column
 
 =================  ===============  ======================================================
 dataset            scenario         use
@@ -34,8 +34,8 @@ columns float32. The logs are what ``ros2 bag record`` writes: zstd chunks with 
 message indexes (about a quarter of each file, 16 bytes a message), without which rosbags'
 reader finds no message.
 
-``--full`` writes the same logs with the complete truth. The seeds are fixed, so the command
-reproduces the files.
+``--full`` (with an OUT_DIR: the repository keeps the compact set) writes the same logs with
+every truth column, still float32. The seeds are fixed, so the command reproduces the files.
 """
 
 from __future__ import annotations
@@ -146,19 +146,27 @@ def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     full = "--full" in args
     args = [a for a in args if a != "--full"]
+    known = sorted(d.name for d in DATASETS)
+
+    def refuse(message: str) -> int:
+        sys.stderr.write(f"wrenchid.sim.datasets: {message}\n")
+        return 2
+
     unknown = [a for a in args if a.startswith("-")]
     if unknown:
-        sys.stderr.write(f"wrenchid.sim.datasets: unknown option {unknown[0]} (expected "
-                         "[OUT_DIR] [NAME...] [--full])\n")
-        return 2
+        return refuse(f"expected [OUT_DIR] [NAME...] [--full], got option {unknown[0]!r}")
+    if args and args[0] in known and not Path(args[0]).exists():
+        return refuse(f"OUT_DIR: expected a directory, got the dataset name {args[0]!r} (to "
+                      f"regenerate it in the repository: python -m wrenchid.sim.datasets "
+                      f"{DATASETS_DIR} {args[0]})")
+    if full and not args:
+        return refuse("--full: expected an OUT_DIR (the repository's datasets/ keep the "
+                      "compact truth), got none")
     directory = Path(args.pop(0)) if args else DATASETS_DIR
     names = tuple(args) or None
-    known = {d.name for d in DATASETS}
     bad = [n for n in names or () if n not in known]
     if bad:
-        sys.stderr.write(f"wrenchid.sim.datasets: unknown dataset {bad[0]!r} (expected one of "
-                         f"{', '.join(sorted(known))})\n")
-        return 2
+        return refuse(f"NAME: expected one of {', '.join(known)}, got {bad[0]!r}")
     for ds in generate(directory, names, full):
         size = sum(p.stat().st_size if p.is_file() else
                    sum(f.stat().st_size for f in p.rglob("*")) for p in ds.files.values())

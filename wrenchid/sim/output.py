@@ -95,9 +95,9 @@ def write_outputs(result: SimResult, directory: Path, fmt: str = "mcap", *,
         directory: created when missing.
         fmt: ``mcap``, ``bag1``, ``bag2`` or ``csv``.
         single_precision: store the truth's float columns as float32.
-        compact_truth: leave the rotor internals, the propulsion and commanded wrenches, the
-            ideal IMU values and the online estimate out of the truth
-            (:data:`wrenchid.sim.truth.COMPACT_DROPPED`).
+        compact_truth: leave the columns :data:`wrenchid.sim.truth.COMPACT_DROPPED` matches
+            out of the truth (rotor internals, propulsion and commanded wrenches, ideal IMU
+            values, online estimate and high-pass force, drag part).
         exclude: sensor streams to leave out of the log (e.g. ``wrench_command``).
 
     Returns:

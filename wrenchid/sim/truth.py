@@ -258,8 +258,9 @@ def write_truth(result: SimResult, path: Path, *, single_precision: bool = False
         path: target file.
         single_precision: store the float columns as float32 (the bundled datasets do, to stay
             small; ``t`` and ``t_ns`` stay exact).
-        compact: leave out the rotor internals, the propulsion and commanded wrenches, the ideal
-            IMU values and the online estimate (:data:`COMPACT_DROPPED`; the bundled datasets do).
+        compact: leave out the columns :data:`COMPACT_DROPPED` matches (rotor internals,
+            propulsion and commanded wrenches, ideal IMU values, online estimate and high-pass
+            force, drag part); the bundled datasets do.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq

@@ -1,7 +1,7 @@
 name: coaxial-hexacopter
 mass: 2.445
-inertia: [0.030626508370936827, 0.031582967080877745, 0.04500153836408745]
-cog: [0.00044470370346757425, -0.00012030625255509845, 0.0007217637388063067]
+inertia: [0.030626161655946334, 0.03158315583170019, 0.04500231859781697]
+cog: [0.0004436769958945455, -0.00012160516039620219, 0.0007218650717776447]
 air_density: 1.225
 rotors:
 - position: [0.1375, 0.238157, -0.05]
@@ -51,7 +51,7 @@ ft_sensor:
 topics: {velocity: '/mocap/twist:twist.linear', rotor_current: '/motor_current:current'}
 identification:
   tool: wrenchid 0.1.0
-  created: '2026-12-13T16:29:33+00:00'
+  created: '2026-12-13T16:53:57+00:00'
   modes: [flight]
   options: {holdout: 0.3, loss: linear, cutoff_hz: null, rotor_inertia: auto, tare: auto,
     inertia: diagonal, hover: auto, cog: true, cog_torque: gravity}
@@ -64,52 +64,52 @@ identification:
     (errors in variables)
   parameters:
     inertia.xx:
-      value: 0.030626508
+      value: 0.030626162
       unit: kg·m²
-      std_error: 4.672e-05
-      ci95: [0.030528953, 0.030724064]
+      std_error: 4.573e-05
+      ci95: [0.030529815, 0.030722508]
       fit: flight.inertia
-      std_error_naive: 2.305e-05
+      std_error_naive: 2.31e-05
       prior: 0.0306
     inertia.yy:
-      value: 0.031582967
+      value: 0.031583156
       unit: kg·m²
-      std_error: 3.542e-05
-      ci95: [0.031508686, 0.031657248]
+      std_error: 3.351e-05
+      ci95: [0.031513412, 0.0316529]
       fit: flight.inertia
-      std_error_naive: 2.093e-05
+      std_error_naive: 2.107e-05
       prior: 0.0316
     inertia.zz:
-      value: 0.045001538
+      value: 0.045002319
       unit: kg·m²
-      std_error: 0.0001755
-      ci95: [0.044626481, 0.045376595]
+      std_error: 0.0001854
+      ci95: [0.044608701, 0.045395936]
       fit: flight.inertia
-      std_error_naive: 0.0001346
+      std_error_naive: 0.000135
       prior: 0.045
     cog.x:
-      value: 0.0004447037
+      value: 0.000443677
       unit: m
-      std_error: 1.34e-05
-      ci95: [0.00041684656, 0.00047256084]
+      std_error: 1.397e-05
+      ci95: [0.00041461843, 0.00047273556]
       fit: flight.inertia
-      std_error_naive: 6.903e-06
+      std_error_naive: 6.969e-06
       prior: 0.000439
     cog.y:
-      value: -0.00012030625
+      value: -0.00012160516
       unit: m
-      std_error: 1.156e-05
-      ci95: [-0.00014434308, -9.6269429e-05]
+      std_error: 1.178e-05
+      ci95: [-0.00014611189, -9.7098435e-05]
       fit: flight.inertia
-      std_error_naive: 6.696e-06
+      std_error_naive: 6.726e-06
       prior: -0.000118
     cog.z:
-      value: 0.00072176374
+      value: 0.00072186507
       unit: m
-      std_error: 5.491e-05
-      ci95: [0.00060630227, 0.0008372252]
+      std_error: 5.729e-05
+      ci95: [0.00060112494, 0.00084260521]
       fit: flight.inertia
-      std_error_naive: 2.991e-05
+      std_error_naive: 3.004e-05
       prior: 0.000642
   fits:
     flight.inertia:
@@ -117,41 +117,41 @@ identification:
         ω̇) n_i,  v = g Rᵀe3   (eq. 2, m_e ≈ 0)
       parameters: [inertia.xx, inertia.yy, inertia.zz, cog.x, cog.y, cog.z]
       fit:
-        samples: 405
-        rows: 1215
-        r2: {mx: 0.999793, my: 0.999838, mz: 0.991073}
-        rms_residual: {mx: 0.00312906, my: 0.00322688, mz: 0.0100947}
-        r2_mean: 0.996902
-        condition_number: 1.57976
+        samples: 403
+        rows: 1209
+        r2: {mx: 0.999794, my: 0.999837, mz: 0.9911}
+        rms_residual: {mx: 0.00313501, my: 0.00324909, mz: 0.0101044}
+        r2_mean: 0.99691
+        condition_number: 1.57991
       holdout:
-        samples: 174
-        rows: 522
-        r2: {mx: 0.999913, my: 0.999543, mz: 0.99227}
-        rms_residual: {mx: 0.00325457, my: 0.00288744, mz: 0.01034}
-        r2_mean: 0.997242
-        condition_number: 1.61319
+        samples: 172
+        rows: 516
+        r2: {mx: 0.999904, my: 0.999538, mz: 0.992157}
+        rms_residual: {mx: 0.00343912, my: 0.00287911, mz: 0.0102278}
+        r2_mean: 0.997199
+        condition_number: 1.60898
       method:
         estimator: weighted least squares
         standard_errors: batch means over contiguous time blocks (sandwich), Student
           t with each parameter's effective degrees of freedom
         blocks: 22
         dof: 21
-        dof_effective: {inertia.xx: 19.7, inertia.yy: 18.4, inertia.zz: 14.5, cog.x: 21.0,
-          cog.y: 21.0, cog.z: 17.8}
-        block_samples: 18.4
-        correlation_samples: 4.47
-        se_inflation_vs_naive: {inertia.xx: 2.03, inertia.yy: 1.69, inertia.zz: 1.3,
-          cog.x: 1.94, cog.y: 1.73, cog.z: 1.84}
-        channel_sigma: {mx: 0.003129, my: 0.003227, mz: 0.01009}
+        dof_effective: {inertia.xx: 17.3, inertia.yy: 20.7, inertia.zz: 15.7, cog.x: 21.0,
+          cog.y: 21.0, cog.z: 17.3}
+        block_samples: 18.3
+        correlation_samples: 4.51
+        se_inflation_vs_naive: {inertia.xx: 1.98, inertia.yy: 1.59, inertia.zz: 1.37,
+          cog.x: 2.01, cog.y: 1.75, cog.z: 1.91}
+        channel_sigma: {mx: 0.003135, my: 0.003249, mz: 0.0101}
         outlier_rows: 0
         cutoff_hz: 10.0
         inertia: diagonal
         cog_torque: gravity
         propagated: []
         errors_in_variables: bias-compensated for the gyro noise in ω̇
-        speed_delay_s: 0.005042
-        delays: estimated
-        tilt_rms_deg: 15.37
+        speed_delay_s: [0.005122]
+        delays: [estimated]
+        tilt_rms_deg: 15.4
   data:
   - path: datasets/excitation/log.mcap
     sha256: 2afa0fcfc0500d2a754796b3febcfa5c3dfcb1f7cfb9d391e8eeacd52146c4b5
@@ -159,10 +159,10 @@ identification:
     mode: flight
     duration_s: 11.998
     fit_ranges_s:
-    - [0.22, 8.3]
+    - [0.26, 8.3]
     holdout_ranges_s:
-    - [8.32, 11.78]
-    samples_fit: 405
-    samples_holdout: 174
+    - [8.32, 11.74]
+    samples_fit: 403
+    samples_holdout: 172
     excluded: {invalid: 1, glitch: 0, ground_or_idle: 0, saturated: 0}
   warnings: []
