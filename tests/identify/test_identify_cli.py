@@ -41,6 +41,13 @@ def test_identify_writes_a_usable_vehicle_and_report_data(
     printed = capsys.readouterr().out
     assert code == 0
     assert "propulsion.upper.c_t" in printed and "inertia.zz" in printed
+    # the telemetry delays each mode applied (the ESC 2 ms behind the stand's F/T; 4 ms plus
+    # the averaging's 1 ms behind the flight's IMU), one line per mode
+    delays = {ln.split(":")[0]: ln for ln in printed.splitlines() if "delay behind" in ln}
+    stand_ms = float(delays["stand"].split(": ")[2].split(" ms")[0])
+    flight_ms = float(delays["flight"].split(": ")[2].split(" ms")[0])
+    assert 1.5 < stand_ms < 2.5 and "motor currents" in delays["stand"]
+    assert 4.5 < flight_ms < 5.5 and "(estimated)" in delays["flight"]
     v = load_vehicle(out)  # a complete, valid vehicle file
     ident = v.identification
     assert ident is not None

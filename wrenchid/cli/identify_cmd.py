@@ -32,10 +32,33 @@ def format_table(result: IdentificationResult) -> str:
             if f.holdout is not None and f.holdout.r2:
                 hold = "; held out: " + ", ".join(f"{k} {v:.5f}" for k, v in f.holdout.r2.items())
             lines.append(f"{f.name}: R² {r2}{hold}")
+        delay = _delay_line(res)
+        if delay:
+            lines.append(delay)
         if res.table is not None:
             n_out = int(res.table["outlier"].sum()) if "outlier" in res.table else 0
             lines.append(f"{res.mode}: {len(res.table)} files, {n_out} flagged as outliers")
     return "\n".join(lines)
+
+
+def _delay_line(res: object) -> str:
+    """The rotor-speed (and motor-current) telemetry delays a mode applied, as one line."""
+    fits = getattr(res, "fits", ())
+    method = next((f.method for f in fits if "speed_delay_s" in f.method), None)
+    if method is None:
+        return ""
+    speed = method["speed_delay_s"]
+    how = method.get("delays", "")
+    values = speed if isinstance(speed, list) else [speed]
+    notes = how if isinstance(how, list) else [how] * len(values)
+    parts = [f"{v * 1e3:.2f} ms ({n})" for v, n in zip(values, notes, strict=True)]
+    text = f"{getattr(res, 'mode', '')}: rotor-speed delay behind the " \
+        f"{'F/T sensor' if getattr(res, 'mode', '') == 'stand' else 'IMU'}: {', '.join(parts)}"
+    current = next((f.method.get("current_delay_s") for f in fits
+                    if "current_delay_s" in f.method), None)
+    if current is not None:
+        text += f"; motor currents {current * 1e3:.2f} ms"
+    return text
 
 
 def _same_file(a: Path, b: Path) -> bool:
