@@ -200,8 +200,9 @@ def test_rotor_speed_delay_is_the_latency_plus_half_an_esc_period(
         esc_flights: dict[float, Path], rate: float) -> None:
     """An ESC sample is the mean over its period, stamped 4 ms after it: its centre lags its
     stamp by 4 ms plus half a period, the IMU's (500 Hz, also a period mean) by 1 ms; the delay
-    found is the difference, within 0.5 ms, and undoing it removes most of the inertia bias
-    that the lag causes."""
+    found is the difference, within 0.5 ms. With it, and the IMU side smoothed as the telemetry
+    is, every moment of inertia is inside its interval at all three rates; with the stamps as
+    logged the lag biases them low by up to 0.7, 2.2 and 4.7 %."""
     d = esc_flights[rate]
     v = load_vehicle(d / "vehicle.yaml")
     fl = _flight(d, v)
@@ -213,21 +214,17 @@ def test_rotor_speed_delay_is_the_latency_plus_half_an_esc_period(
     errs, inside = _inertia_errors(res, v)
     raw_errs, _ = _inertia_errors(
         identify_flight([fl], v, FlightOptions(delay_s=0.0)), v)  # type: ignore[list-item]
-    # measured: the summed |error| of the three moments drops 10x at 250 Hz, 2.4x at 100 Hz and
-    # 2.7x at 50 Hz
+    assert all(inside)
+    # measured: the summed |error| of the three moments drops 5.6x at 250 Hz, 3.6x at 100 Hz and
+    # 14x at 50 Hz
     assert sum(errs) < 0.5 * sum(raw_errs)
-    if rate == 250.0:
-        # 0.8 % low without the delay; with it every axis within 0.3 %, inside its interval
-        assert max(errs) < 0.003 and all(inside)
-        assert max(raw_errs) > 0.006
-    elif rate == 100.0:
-        # 2.5 % low without it, within 1.6 % with it (the rest: the coarser samples)
-        assert max(errs) < 0.016 and max(raw_errs) > 0.02
+    limit, raw_least = {250.0: (0.003, 0.006), 100.0: (0.014, 0.02), 50.0: (0.007, 0.04)}[rate]
+    assert max(errs) < limit and max(raw_errs) > raw_least
 
 
 def test_a_given_delay_is_used_and_recorded(esc_flights: dict[float, Path]) -> None:
     """A known delay is applied (the fit differs from the stamps as logged and agrees with the
-    estimated 8.09 ms within a few hundredths of a percent) and recorded as given."""
+    estimated 8.15 ms within a few hundredths of a percent) and recorded as given."""
     d = esc_flights[100.0]
     v = load_vehicle(d / "vehicle.yaml")
     fl = _flight(d, v)

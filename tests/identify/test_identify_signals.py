@@ -129,3 +129,33 @@ def test_nonlinear_regressor_of_a_slow_stream_is_taken_at_its_native_samples() -
     noisy = np.round(np.random.default_rng(0).normal(size=(2000, 3)) * 4.0) / 4.0
     assert np.any(np.diff(noisy, n=2, axis=0) == 0.0)
     np.testing.assert_array_equal(at_native_samples(noisy, sq), sq(noisy))
+
+
+def test_telemetry_smoothing_is_what_period_means_and_interpolation_do() -> None:
+    """The smoothing a slow telemetry stream carries, built independently: means over blocks of
+    P grid samples, placed at the blocks' centres and interpolated linearly back onto the grid,
+    averaged over the P phases the blocks can have against the signal. That average is linear
+    and time-invariant, and the kernel must equal it: unit gain, no shift, odd and even P."""
+    from wrenchid.identify.signals import telemetry_smoothing
+
+    rate = 500.0
+    t = np.arange(0, 6.0, 1 / rate)
+    x = np.sin(2 * np.pi * 3.0 * t) + 0.4 * np.sin(2 * np.pi * 17.0 * t + 1.0)
+    for p in (2, 5, 10):
+        direct = np.zeros_like(x)
+        for phase in range(p):
+            n = ((t.size - phase) // p) * p
+            means = x[phase:phase + n].reshape(-1, p).mean(axis=1)
+            centres = t[phase:phase + n].reshape(-1, p).mean(axis=1)
+            direct += np.interp(t, centres, means) / p
+        smoothed = telemetry_smoothing(x[:, None], p)[:, 0]
+        inner = slice(3 * p, t.size - 3 * p)
+        err = np.max(np.abs(smoothed[inner] - direct[inner]))
+        assert err < 1e-9, (p, err)
+        # and it is not the identity (the 17 Hz tone is attenuated at every P)
+        assert np.max(np.abs(x[inner] - smoothed[inner])) > 0.005, p
+    ramp = 3.0 * t[:, None] + 1.0
+    for p in (4, 5):
+        out = telemetry_smoothing(ramp, p)
+        np.testing.assert_allclose(out[20:-20], ramp[20:-20], rtol=0, atol=1e-12)
+    assert telemetry_smoothing(ramp, 1) is ramp

@@ -56,6 +56,7 @@ from wrenchid.identify.signals import (
     lowpass,
     noise_gain,
     noise_std,
+    telemetry_smoothing,
     upsampling_factor,
 )
 from wrenchid.vehicle import Vehicle, k_t_to_c_t
@@ -110,6 +111,7 @@ class _Log:
     acc: FloatArray        # (n, 3) filtered specific force
     om: FloatArray         # (n, 3) filtered gyro
     omdot: FloatArray      # (n, 3) its derivative
+    gyro: FloatArray       # (n, 3, q) regressors of ω × (𝓘 ω)
     v: FloatArray          # (n, 3) g Rᵀe3 (or −a), filtered
     w2: FloatArray         # (n, N) filtered ω²
     wdot: FloatArray       # (n, N) rotor accelerations
@@ -202,6 +204,13 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
     else:
         v = -acc
     w_f, w2, wdot = _rotor_signals(speed, rate, cutoff, flight.dt)
+    gyro = np.einsum("nij,njk->nik", _skew_rows(om), _inertia_block(om, o.inertia == "full"))
+    # rotor telemetry slower than the IMU is a mean over its period, interpolated between its
+    # samples: the gyro and accelerometer sides get the same smoothing (both sides of each
+    # equation filtered alike, as everywhere here)
+    period = upsampling_factor(speed[~bad]) if rot.source == "measured" and np.any(~bad) else 1
+    if period > 1:
+        acc, omdot, v, gyro = (telemetry_smoothing(x, period) for x in (acc, omdot, v, gyro))
 
     # free flight: not idling, not on the ground, not saturated
     kts = [vehicle.propulsion[r.group].k_t for r in vehicle.rotors]
@@ -237,7 +246,7 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
     excluded["saturated"] = int(np.count_nonzero(sat & ~ground))
     # the filter's edge transients plus the reach of the rotor-speed delay (searched or given)
     reach = max(o.max_delay_s, abs(o.delay_s or 0.0))
-    edge = max(math.ceil(2.0 * rate / cutoff), 2) + math.ceil(reach * rate) + 1
+    edge = max(math.ceil(2.0 * rate / cutoff), 2) + math.ceil(reach * rate) + 1 + 2 * period
     near = dilate(bad, edge)
     near[:edge] = True
     near[-edge:] = True
@@ -253,7 +262,8 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
     sel = np.arange(0, n, step, dtype=np.intp)
     return _Log(
         index=index, flight=flight, t=flight.t[sel], acc=acc[sel], om=om[sel],
-        omdot=omdot[sel], v=v[sel], w2=w2[sel], wdot=wdot[sel], speed=w_f[sel], use=use[sel],
+        omdot=omdot[sel], gyro=gyro[sel], v=v[sel], w2=w2[sel], wdot=wdot[sel], speed=w_f[sel],
+        use=use[sel],
         hold=hold[sel], sample0=sample0, excluded=excluded, nv_omdot=nv_omdot,
         tilt_rms_deg=float(np.sqrt(np.mean(tilt**2))), cutoff=cutoff, speed_source=rot.source,
         full={"w": w_f, "w2": w2, "wdot": wdot}, sel=sel,
@@ -263,10 +273,9 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
 def _rotational_regressors(lg: _Log, idx: NDArray[np.intp], full: bool, cog: bool,
                            mass: float) -> FloatArray:
     """(n, 3, q) regressors of eq. (2) at samples ``idx``: 𝓘 ω̇ + ω × (𝓘 ω) [+ 𝓜 S(v) r_g]."""
-    om, omdot, v = lg.om[idx], lg.omdot[idx], lg.v[idx]
-    # ω × (𝓘 ω) = S(ω) 𝓘 ω
-    blk: FloatArray = _inertia_block(omdot, full) + np.einsum(
-        "nij,njk->nik", _skew_rows(om), _inertia_block(om, full))
+    # ω × (𝓘 ω) = S(ω) 𝓘 ω, formed at the full rate (and smoothed with the telemetry)
+    blk: FloatArray = _inertia_block(lg.omdot[idx], full) + lg.gyro[idx]
+    v = lg.v[idx]
     if not cog:
         return blk
     out: FloatArray = np.concatenate([blk, mass * _skew_rows(v)], axis=2)

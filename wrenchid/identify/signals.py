@@ -30,6 +30,7 @@ __all__ = [
     "noise_gain",
     "noise_std",
     "runs",
+    "telemetry_smoothing",
     "upsampling_factor",
 ]
 
@@ -212,6 +213,26 @@ def contiguous_holdout(t: FloatArray, usable: BoolArray, fraction: float) -> Boo
         return out
     out[idx[k]:] = True
     return out & usable
+
+
+def telemetry_smoothing(x: FloatArray, period: int) -> FloatArray:
+    """What a telemetry stream ``period`` grid samples apart does to a signal, applied to x
+    along axis 0: the mean over its sample period, then linear interpolation between the
+    samples (a centred boxcar of ``period`` samples convolved with a triangle of half-width
+    ``period``; unit gain). Filtering the other side of an equation with it matches the
+    smoothing the telemetry carries (its delay is found separately)."""
+    if period <= 1:
+        return x
+    box = np.ones(period) / period
+    k = np.arange(-(period - 1), period)
+    tri = (period - np.abs(k)) / period**2
+    kernel = np.convolve(box, tri)
+    if kernel.size % 2 == 0:
+        # an even length has no centre sample: split it between the two (symmetric, no shift)
+        kernel = 0.5 * (np.append(kernel, 0.0) + np.insert(kernel, 0, 0.0))
+    out: FloatArray = ndimage.convolve1d(np.asarray(x, dtype=float), kernel, axis=0,
+                                         mode="nearest")
+    return out
 
 
 def upsampling_factor(x: FloatArray) -> int:

@@ -21,9 +21,9 @@ capture (pose and twist, 5 ms late: the attitude the readers take), ESC telemetr
 currents, 4 ms late) and the commanded rotor speeds at 100 Hz, as a lab's flight controller
 beside a motion-capture system would; the onboard attitude estimate and the commanded wrench
 the controller used are left out. The excitation flight, made for identification, logs its ESC
-telemetry at 250 Hz: flight identification undoes the telemetry's delay, but at 100 Hz the
-coarse samples still leave its inertia up to 1.6 % low (within 0.1 % at 250 Hz; measured on
-this flight, docs/identify.md). The stand logs what a stand rig records: its
+telemetry at 250 Hz: flight identification undoes the telemetry's delay and smoothing, and
+finds the inertia within 0.2 % there, within 1.3 % at 100 Hz (measured on this flight,
+docs/identify.md). The stand logs what a stand rig records: its
 F/T sensor and the ESC speeds and currents (2 ms late) at 500 Hz, the commands at 100 Hz, no
 IMU and no motion capture. They last 12 to 31 s.
 

@@ -1,7 +1,7 @@
 name: coaxial-hexacopter
 mass: 2.445
-inertia: [0.030626161655946334, 0.03158315583170019, 0.04500231859781697]
-cog: [0.0004436769958945455, -0.00012160516039620219, 0.0007218650717776447]
+inertia: [0.03065173270829, 0.03160774312883325, 0.04501927170157823]
+cog: [0.00044399936863267765, -0.00012152787490803955, 0.0007374637127302874]
 air_density: 1.225
 rotors:
 - position: [0.1375, 0.238157, -0.05]
@@ -51,7 +51,7 @@ ft_sensor:
 topics: {velocity: '/mocap/twist:twist.linear', rotor_current: '/motor_current:current'}
 identification:
   tool: wrenchid 0.1.0
-  created: '2026-12-13T16:53:57+00:00'
+  created: '2026-12-13T17:09:42+00:00'
   modes: [flight]
   options: {holdout: 0.3, loss: linear, cutoff_hz: null, rotor_inertia: auto, tare: auto,
     inertia: diagonal, hover: auto, cog: true, cog_torque: gravity}
@@ -64,52 +64,52 @@ identification:
     (errors in variables)
   parameters:
     inertia.xx:
-      value: 0.030626162
+      value: 0.030651733
       unit: kg·m²
-      std_error: 4.573e-05
-      ci95: [0.030529815, 0.030722508]
+      std_error: 4.431e-05
+      ci95: [0.030559309, 0.030744156]
       fit: flight.inertia
-      std_error_naive: 2.31e-05
+      std_error_naive: 2.317e-05
       prior: 0.0306
     inertia.yy:
-      value: 0.031583156
+      value: 0.031607743
       unit: kg·m²
-      std_error: 3.351e-05
-      ci95: [0.031513412, 0.0316529]
+      std_error: 3.357e-05
+      ci95: [0.031534944, 0.031680542]
       fit: flight.inertia
-      std_error_naive: 2.107e-05
+      std_error_naive: 2.108e-05
       prior: 0.0316
     inertia.zz:
-      value: 0.045002319
+      value: 0.045019272
       unit: kg·m²
-      std_error: 0.0001854
-      ci95: [0.044608701, 0.045395936]
+      std_error: 0.000152
+      ci95: [0.044702193, 0.04533635]
       fit: flight.inertia
-      std_error_naive: 0.000135
+      std_error_naive: 0.0001353
       prior: 0.045
     cog.x:
-      value: 0.000443677
+      value: 0.00044399937
       unit: m
-      std_error: 1.397e-05
-      ci95: [0.00041461843, 0.00047273556]
+      std_error: 1.401e-05
+      ci95: [0.00041478393, 0.00047321481]
       fit: flight.inertia
-      std_error_naive: 6.969e-06
+      std_error_naive: 6.97e-06
       prior: 0.000439
     cog.y:
-      value: -0.00012160516
+      value: -0.00012152787
       unit: m
-      std_error: 1.178e-05
-      ci95: [-0.00014611189, -9.7098435e-05]
+      std_error: 1.116e-05
+      ci95: [-0.00014481056, -9.8245187e-05]
       fit: flight.inertia
-      std_error_naive: 6.726e-06
+      std_error_naive: 6.747e-06
       prior: -0.000118
     cog.z:
-      value: 0.00072186507
+      value: 0.00073746371
       unit: m
-      std_error: 5.729e-05
-      ci95: [0.00060112494, 0.00084260521]
+      std_error: 6.113e-05
+      ci95: [0.0006097973, 0.00086513013]
       fit: flight.inertia
-      std_error_naive: 3.004e-05
+      std_error_naive: 3.013e-05
       prior: 0.000642
   fits:
     flight.inertia:
@@ -117,32 +117,32 @@ identification:
         ω̇) n_i,  v = g Rᵀe3   (eq. 2, m_e ≈ 0)
       parameters: [inertia.xx, inertia.yy, inertia.zz, cog.x, cog.y, cog.z]
       fit:
-        samples: 403
-        rows: 1209
-        r2: {mx: 0.999794, my: 0.999837, mz: 0.9911}
-        rms_residual: {mx: 0.00313501, my: 0.00324909, mz: 0.0101044}
-        r2_mean: 0.99691
-        condition_number: 1.57991
+        samples: 402
+        rows: 1206
+        r2: {mx: 0.999793, my: 0.999837, mz: 0.991115}
+        rms_residual: {mx: 0.00314093, my: 0.00324561, mz: 0.0101078}
+        r2_mean: 0.996915
+        condition_number: 1.5795
       holdout:
-        samples: 172
-        rows: 516
-        r2: {mx: 0.999904, my: 0.999538, mz: 0.992157}
-        rms_residual: {mx: 0.00343912, my: 0.00287911, mz: 0.0102278}
-        r2_mean: 0.997199
-        condition_number: 1.60898
+        samples: 173
+        rows: 519
+        r2: {mx: 0.999907, my: 0.999545, mz: 0.99219}
+        rms_residual: {mx: 0.00337217, my: 0.00288778, mz: 0.0101792}
+        r2_mean: 0.997214
+        condition_number: 1.61128
       method:
         estimator: weighted least squares
         standard_errors: batch means over contiguous time blocks (sandwich), Student
           t with each parameter's effective degrees of freedom
-        blocks: 22
-        dof: 21
-        dof_effective: {inertia.xx: 17.3, inertia.yy: 20.7, inertia.zz: 15.7, cog.x: 21.0,
-          cog.y: 21.0, cog.z: 17.3}
-        block_samples: 18.3
-        correlation_samples: 4.51
-        se_inflation_vs_naive: {inertia.xx: 1.98, inertia.yy: 1.59, inertia.zz: 1.37,
-          cog.x: 2.01, cog.y: 1.75, cog.z: 1.91}
-        channel_sigma: {mx: 0.003135, my: 0.003249, mz: 0.0101}
+        blocks: 21
+        dof: 20
+        dof_effective: {inertia.xx: 20.0, inertia.yy: 12.5, inertia.zz: 20.0, cog.x: 20.0,
+          cog.y: 20.0, cog.z: 19.6}
+        block_samples: 19.1
+        correlation_samples: 4.58
+        se_inflation_vs_naive: {inertia.xx: 1.91, inertia.yy: 1.59, inertia.zz: 1.12,
+          cog.x: 2.01, cog.y: 1.65, cog.z: 2.03}
+        channel_sigma: {mx: 0.003141, my: 0.003246, mz: 0.01011}
         outlier_rows: 0
         cutoff_hz: 10.0
         inertia: diagonal
@@ -151,7 +151,7 @@ identification:
         errors_in_variables: bias-compensated for the gyro noise in ω̇
         speed_delay_s: [0.005122]
         delays: [estimated]
-        tilt_rms_deg: 15.4
+        tilt_rms_deg: 15.41
   data:
   - path: datasets/excitation/log.mcap
     sha256: 2afa0fcfc0500d2a754796b3febcfa5c3dfcb1f7cfb9d391e8eeacd52146c4b5
@@ -159,10 +159,10 @@ identification:
     mode: flight
     duration_s: 11.998
     fit_ranges_s:
-    - [0.26, 8.3]
+    - [0.26, 8.28]
     holdout_ranges_s:
-    - [8.32, 11.74]
-    samples_fit: 403
-    samples_holdout: 172
+    - [8.3, 11.74]
+    samples_fit: 402
+    samples_holdout: 173
     excluded: {invalid: 1, glitch: 0, ground_or_idle: 0, saturated: 0}
   warnings: []
