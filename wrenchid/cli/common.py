@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -68,8 +69,6 @@ def parse_numbers(text: str, option: str, sizes: tuple[int, ...], *, positive: b
         positive: require every number to be above zero.
         what: how the message describes the value, e.g. ``"(1/s)"`` or ``"X,Y,Z"``.
     """
-    import math
-
     counts = " or ".join(str(n) for n in sizes)
     kind = "positive numbers" if positive else "numbers"
     expected = f"{option}: expected {counts} {kind}{' ' + what if what else ''}, got {text!r}"

@@ -109,7 +109,6 @@ class _Log:
     flight: Flight
     t: FloatArray
     acc: FloatArray        # (n, 3) filtered specific force
-    om: FloatArray         # (n, 3) filtered gyro
     omdot: FloatArray      # (n, 3) its derivative
     gyro: FloatArray       # (n, 3, q) regressors of ω × (𝓘 ω)
     v: FloatArray          # (n, 3) g Rᵀe3 (or −a), filtered
@@ -154,13 +153,6 @@ class _Log:
         self.delay = delay
 
 
-def _rotor_signals(speed: FloatArray, rate: float, cutoff: float,
-                   dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Filtered rotor speeds, their squares and their derivative (rad/s, (rad/s)², rad/s²)."""
-    w_f = lowpass(speed, rate, cutoff)
-    return w_f, lowpass(speed**2, rate, cutoff), derivative(w_f, dt)
-
-
 def _check(o: FlightOptions) -> None:
     if not 0.0 <= o.holdout < 0.9:
         raise ConfigError(f"--holdout: expected a fraction in [0, 0.9), got {o.holdout}")
@@ -203,7 +195,9 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
         v = lowpass(GRAVITY * down, rate, cutoff)
     else:
         v = -acc
-    w_f, w2, wdot = _rotor_signals(speed, rate, cutoff, flight.dt)
+    w_f = lowpass(speed, rate, cutoff)
+    w2 = lowpass(speed**2, rate, cutoff)
+    wdot = derivative(w_f, flight.dt)
     gyro = np.einsum("nij,njk->nik", _skew_rows(om), _inertia_block(om, o.inertia == "full"))
     # rotor telemetry slower than the IMU is a mean over its period, interpolated between its
     # samples: the gyro and accelerometer sides get the same smoothing (both sides of each
@@ -261,7 +255,7 @@ def _prepare(flight: Flight, vehicle: Vehicle, o: FlightOptions, index: int,
     step = max(1, int(rate // (5.0 * cutoff)))
     sel = np.arange(0, n, step, dtype=np.intp)
     return _Log(
-        index=index, flight=flight, t=flight.t[sel], acc=acc[sel], om=om[sel],
+        index=index, flight=flight, t=flight.t[sel], acc=acc[sel],
         omdot=omdot[sel], gyro=gyro[sel], v=v[sel], w2=w2[sel], wdot=wdot[sel], speed=w_f[sel],
         use=use[sel],
         hold=hold[sel], sample0=sample0, excluded=excluded, nv_omdot=nv_omdot,
@@ -282,11 +276,16 @@ def _rotational_regressors(lg: _Log, idx: NDArray[np.intp], full: bool, cog: boo
     return out
 
 
+def _thrust_regressors(lg: _Log, idx: NDArray[np.intp], vehicle: Vehicle) -> FloatArray:
+    """(n, 3, G) regressors of the thrust balance in k_T per group: Σ_{i∈g} ω_i² n_i."""
+    return np.stack([lg.w2[idx][:, vehicle.group_index(g)] @ vehicle.axes[vehicle.group_index(g)]
+                     for g in vehicle.groups], axis=-1)
+
+
 def _quick_k_t(lg: _Log, idx: NDArray[np.intp], vehicle: Vehicle) -> FloatArray:
     """(N,) per-rotor k_T of the thrust balance 𝓜 a = Σ k_T ω² n at the stamps as logged, for a
     vehicle file without k_T (a plain fit on the channels the thrust reaches)."""
-    X = np.stack([lg.w2[idx][:, vehicle.group_index(g)] @ vehicle.axes[vehicle.group_index(g)]
-                  for g in vehicle.groups], axis=-1)
+    X = _thrust_regressors(lg, idx, vehicle)
     y = vehicle.mass * lg.acc[idx]
     rows = [c for c in range(3) if np.any(X[:, c, :] != 0)]
     coef = np.linalg.lstsq(X[:, rows, :].reshape(-1, X.shape[2]), y[:, rows].reshape(-1),
@@ -296,15 +295,15 @@ def _quick_k_t(lg: _Log, idx: NDArray[np.intp], vehicle: Vehicle) -> FloatArray:
 
 
 def _estimate_delay(lg: _Log, vehicle: Vehicle, o: FlightOptions
-                    ) -> tuple[float, dict[str, float]]:
+                    ) -> tuple[float | None, dict[str, float]]:
     """The rotor-speed telemetry delay (s) of one log that best explains its fitted samples.
 
     The cost is the weighted residual of a plain least-squares fit of eq. (2) (each torque
     channel weighted by the inverse variance of its measured torque, as the reported fit and
     the stand mode weight theirs), with the vehicle's k_T or, without one, the thrust balance's
     at the logged stamps. Returns ``(delay, r2)`` with ``r2`` the per-channel R² of that fit at
-    zero delay; where some channel's is below 0.5 the model explains too little for its residual
-    to tell the timing, and the delay returned is 0.
+    zero delay; where some channel's is below 0.5 (or there is no fitted sample) the model
+    explains too little for its residual to tell the timing, and the delay is None.
     """
     idx = np.flatnonzero(lg.use & ~lg.hold)
     lg.set_delay(0.0)
@@ -332,10 +331,10 @@ def _estimate_delay(lg: _Log, vehicle: Vehicle, o: FlightOptions
         return float(np.sum((res * w[None, :]) ** 2)), r2
 
     if idx.size == 0:
-        return 0.0, {}
+        return None, {}
     _, r2 = fit(0.0)
     if not r2 or min(r2.values()) < 0.5:
-        return 0.0, r2
+        return None, r2
     dt = lg.flight.dt
     delay = best_shift(lambda d: fit(d)[0], o.max_delay_s, max(2.0 * dt, o.max_delay_s / 10.0),
                        0.05 * dt)
@@ -442,21 +441,20 @@ def identify_flight(
     fits: list[FitRecord] = []
     frames: dict[str, pd.DataFrame] = {}
     for lg in logs:
+        # the logs come prepared at zero delay; the search leaves its last trial applied
         if o.delay_s is not None:
             lg.set_delay(float(o.delay_s))
             lg.delay_note = "given"
             continue
         if lg.speed_source != "measured":
             lg.delay_note = "not estimated (commanded speeds)"
-            lg.set_delay(0.0)
             continue
         if o.max_delay_s == 0.0:
             lg.delay_note = "not estimated (max_delay_s = 0)"
-            lg.set_delay(0.0)
             continue
         delay, r2 = _estimate_delay(lg, vehicle, o)
-        lg.set_delay(delay)
-        if not r2 or min(r2.values()) < 0.5:
+        lg.set_delay(delay or 0.0)
+        if delay is None:
             lg.delay_note = "not estimated (eq. 2 explains too little of the torque)"
             shown = ", ".join(f"{k} {v:.2f}" for k, v in r2.items()) or "no fitted samples"
             warnings.append(f"{lg.flight.path}: the rotor-speed delay is not estimated: eq. (2) "
@@ -496,10 +494,7 @@ def identify_flight(
             if idx.size == 0:
                 continue
             if hover == "k_t":
-                X = np.zeros((idx.size, 3, len(keys)))
-                for j, g in enumerate(vehicle.groups):
-                    gi = vehicle.group_index(g)
-                    X[:, :, j] = lg.w2[idx][:, gi] @ thrust_axes[gi]
+                X = _thrust_regressors(lg, idx, vehicle)
                 y = mass * lg.acc[idx]
             else:
                 X = ((lg.w2[idx] * kt_rotor) @ thrust_axes)[:, :, None]

@@ -10,6 +10,7 @@ derivative with no phase lag.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -50,8 +51,6 @@ def best_shift(cost: Callable[[float], float], bound: float, step: float,
         step: largest grid spacing (s), > 0.
         tol: width at which the golden section stops (s), > 0.
     """
-    import math
-
     n = max(1, math.ceil(bound / step))
     grid = np.linspace(-bound, bound, 2 * n + 1)
     costs = [cost(float(d)) for d in grid]

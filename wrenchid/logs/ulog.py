@@ -620,6 +620,7 @@ def _utc_offset_ns(log: _Log) -> tuple[int, str] | None:
     fix-to-publication latency (tens to a few hundred ms) stays in it. None when no GPS message
     has a UTC time.
     """
+    latest = np.uint64(int((time.time() + 86400.0) * 1e6))  # no log is from the future
     for name in _GPS_TOPICS:
         for key in sorted(k for k in log.topics if k == name or k.startswith(name + ".")):
             d = log.topics[key]
@@ -629,7 +630,6 @@ def _utc_offset_ns(log: _Log) -> tuple[int, str] | None:
             # compared as unsigned first: a corrupt fix may hold any 64-bit value
             tu = np.asarray(data["time_utc_usec"]).astype(np.uint64)
             ts = np.asarray(data["timestamp"]).astype(np.uint64)
-            latest = np.uint64(int((time.time() + 86400.0) * 1e6))  # no log is from the future
             ok = (tu > np.uint64(EPOCH_2000_NS // 1000)) & (tu < latest) & (ts < latest)
             if not ok.any():
                 continue

@@ -23,9 +23,9 @@ beside a motion-capture system would; the onboard attitude estimate and the comm
 the controller used are left out. The excitation flight, made for identification, logs its ESC
 telemetry at 250 Hz: flight identification undoes the telemetry's delay and smoothing, and
 finds the inertia within 0.2 % there, within 1.3 % at 100 Hz (measured on this flight,
-docs/identify.md). The stand logs what a stand rig records: its
-F/T sensor and the ESC speeds and currents (2 ms late) at 500 Hz, the commands at 100 Hz, no
-IMU and no motion capture. They last 12 to 31 s.
+docs/identify.md). The stand logs what a stand rig records: its F/T sensor and the ESC speeds
+and currents (2 ms late) at 500 Hz, the commands at 100 Hz, no IMU and no motion capture. They
+last 12 to 31 s.
 
 To keep the set small (6.4 MB in all), the logs hold what such rigs record and no more, and
 the truth is compact (:data:`wrenchid.sim.truth.COMPACT_DROPPED`: no rotor internals,
