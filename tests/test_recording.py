@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from types import SimpleNamespace
@@ -15,6 +16,7 @@ from wrenchid.recording import (
     ReadOptions,
     Recording,
     Source,
+    StampCleaner,
     TopicInfo,
     TopicSpec,
     clean_stamps,
@@ -147,3 +149,24 @@ def test_topic_spec_with_a_listed_index() -> None:
     assert spec.expanded() == [f"esc[{i}].esc_rpm" for i in range(4)]
     one = TopicSpec.parse("esc_status:esc[2].esc_rpm")
     assert one.field == ("esc", 2, "esc_rpm") and not one.has_list
+
+
+def test_stamp_cleaner_over_pieces_equals_cleaning_the_whole_stream() -> None:
+    """Pieces cut anywhere (also between duplicate stamps and through NaN rows) clean to the
+    samples and issues of the whole stream."""
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.integers(0, 3, 400)).astype(np.int64)  # steps of 0: duplicates
+    v = rng.normal(size=(400, 2))
+    v[[5, 6, 200, 399], 1] = np.nan
+    whole_issues: list = []
+    t_w, v_w = clean_stamps(t, v, "imu", whole_issues)
+    for cuts in ([0, 400], [0, 1, 2, 3, 400], sorted({0, 400, *rng.integers(1, 400, 30)})):
+        cleaner = StampCleaner("imu")
+        parts = [cleaner.add(t[a:b], v[a:b]) for a, b in itertools.pairwise(cuts)]
+        held = cleaner.flush()
+        if held is not None:
+            parts.append(held)
+        np.testing.assert_array_equal(np.concatenate([p[0] for p in parts]), t_w)
+        np.testing.assert_array_equal(np.concatenate([p[1] for p in parts]), v_w)
+        assert [i.message for i in cleaner.issues()] == [i.message for i in whole_issues]
+        assert cleaner.backwards == 0

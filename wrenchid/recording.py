@@ -57,9 +57,11 @@ __all__ = [
     "Recording",
     "Series",
     "Source",
+    "StampCleaner",
     "TopicInfo",
     "TopicSpec",
     "clean_stamps",
+    "convert_values",
     "finalize_series",
     "parse_topic_overrides",
     "resolve_candidates",
@@ -474,6 +476,37 @@ def count_gaps(t_ns: NDArray[np.int64], factor: float = 5.0) -> int:
     return int(np.count_nonzero(d > factor * med)) if med > 0 else 0
 
 
+def _drop_nonfinite(t: NDArray[np.int64], v: FloatArray
+                    ) -> tuple[NDArray[np.int64], FloatArray, int, int]:
+    """The finite rows, the number of rows dropped and the index of the first (-1: none)."""
+    finite = np.isfinite(v).all(axis=1)
+    if finite.all():
+        return t, v, 0, -1
+    bad = int((~finite).sum())
+    return t[finite], v[finite], bad, int(np.flatnonzero(~finite)[0])
+
+
+def _dedupe(t: NDArray[np.int64], v: FloatArray) -> tuple[NDArray[np.int64], FloatArray, int]:
+    """Sorted samples without duplicate stamps (the last of equal stamps kept), and how many
+    were dropped."""
+    dup = np.flatnonzero(np.diff(t) == 0)
+    if not dup.size:
+        return t, v, 0
+    keep = np.ones(t.size, dtype=bool)
+    keep[dup] = False  # keep the last of equal stamps
+    return t[keep], v[keep], int(dup.size)
+
+
+def _nonfinite_issue(where: str, bad: int, total: int, first: int) -> Issue:
+    return Issue("nonfinite", where, f"{where}: {bad} of {total} samples are NaN or infinite "
+                                     f"(first at sample {first}); dropped")
+
+
+def _duplicate_issue(where: str, dup: int) -> Issue:
+    return Issue("duplicate", where, f"{where}: {dup} duplicate stamps; kept the last sample "
+                                     "of each")
+
+
 def clean_stamps(
     t_ns: NDArray[np.int64],
     values: FloatArray,
@@ -495,14 +528,10 @@ def clean_stamps(
     v = np.asarray(values, dtype=np.float64)
     if v.ndim == 1:
         v = v[:, None]
-    finite = np.isfinite(v).all(axis=1)
-    if not finite.all():
-        bad = int((~finite).sum())
-        first = int(np.flatnonzero(~finite)[0])
-        issues.append(Issue("nonfinite", where,
-                            f"{where}: {bad} of {t.size} samples are NaN or infinite "
-                            f"(first at sample {first}); dropped"))
-        t, v = t[finite], v[finite]
+    total = t.size
+    t, v, bad, first = _drop_nonfinite(t, v)
+    if bad:
+        issues.append(_nonfinite_issue(where, bad, total, first))
     if t.size > 1:
         backwards = int(np.count_nonzero(np.diff(t) < 0))
         if backwards:
@@ -511,15 +540,65 @@ def clean_stamps(
             issues.append(Issue("unsorted", where,
                                 f"{where}: {backwards} stamps go backwards; "
                                 "samples sorted by stamp"))
-        dup = np.flatnonzero(np.diff(t) == 0)
-        if dup.size:
-            keep = np.ones(t.size, dtype=bool)
-            keep[dup] = False  # keep the last of equal stamps
-            t, v = t[keep], v[keep]
-            issues.append(Issue("duplicate", where,
-                                f"{where}: {dup.size} duplicate stamps; "
-                                "kept the last sample of each"))
+        t, v, dup = _dedupe(t, v)
+        if dup:
+            issues.append(_duplicate_issue(where, dup))
     return t, v
+
+
+class StampCleaner:
+    """:func:`clean_stamps` of a stream given in consecutive pieces, for stamps that do not go
+    backwards: the same samples and issues as cleaning the whole stream at once.
+
+    The last sample of each piece is held back until the next piece shows whether it repeats
+    the stamp (:meth:`flush` releases it at the end). Stamps going backwards are counted in
+    :attr:`backwards` and not sorted: a stream that needs sorting must be cleaned whole.
+    """
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+        self.total = 0
+        self.bad = 0
+        self.first_bad = -1
+        self.dup = 0
+        self.backwards = 0
+        self._held: tuple[NDArray[np.int64], FloatArray] | None = None
+
+    def add(self, t_ns: NDArray[np.int64], values: FloatArray
+            ) -> tuple[NDArray[np.int64], FloatArray]:
+        """The cleaned samples of the next piece that are final (all but the last one)."""
+        t, v, bad, first = _drop_nonfinite(t_ns, values)
+        if bad:
+            if not self.bad:
+                self.first_bad = self.total + first
+            self.bad += bad
+        self.total += int(t_ns.size)
+        if self._held is not None:
+            t = np.concatenate([self._held[0], t])
+            v = np.concatenate([self._held[1], v])
+        if t.size > 1:
+            self.backwards += int(np.count_nonzero(np.diff(t) < 0))
+            t, v, dup = _dedupe(t, v)
+            self.dup += dup
+        if t.size == 0:
+            self._held = None
+            return t, v
+        self._held = (t[-1:], v[-1:])
+        return t[:-1], v[:-1]
+
+    def flush(self) -> tuple[NDArray[np.int64], FloatArray] | None:
+        """The sample held back, at the end of the stream."""
+        held, self._held = self._held, None
+        return held
+
+    def issues(self) -> list[Issue]:
+        """The issues :func:`clean_stamps` gives for the whole stream."""
+        out = []
+        if self.bad:
+            out.append(_nonfinite_issue(self.where, self.bad, self.total, self.first_bad))
+        if self.dup:
+            out.append(_duplicate_issue(self.where, self.dup))
+        return out
 
 
 _RPM_TO_RAD_S = 2.0 * math.pi / 60.0
@@ -571,6 +650,25 @@ def finalize_series(
     issues.extend(local)
     if t.size == 0 and np.asarray(t_ns).size > 0:
         raise LogError(f"{path}: {name} ({where}): expected finite samples, got none")
+    v, unit = convert_values(name, v, source, options, path)
+    cols = columns if columns is not None else stream_columns(name, v.shape[1])
+    return Series(name=name, t_ns=t, values=v, columns=cols, source=source, unit=unit)
+
+
+def convert_values(name: str, values: FloatArray, source: Source, options: ReadOptions,
+                   path: Path | str = "") -> tuple[FloatArray, str]:
+    """The unit conversions of :func:`finalize_series`, row by row (so that pieces of a stream
+    convert like the whole): rotor speeds to rad/s, the F/T wrench to the body origin, and the
+    rotor count checked.
+
+    Returns:
+        ``(values, unit)``.
+
+    Raises:
+        LogError: eRPM without pole pairs; a rotor stream of another width than the vehicle's.
+    """
+    where = f"{source.topic}" + (f":{source.field}" if source.field else "")
+    v = values
     unit = source.unit
     if name == "rotor_speed":
         v = _rotor_speed_rad_s(v, source.unit, options, f"{path}: {name} ({where})")
@@ -587,8 +685,7 @@ def finalize_series(
             f"{path}: {name} ({where}): expected {options.n_rotors} rotors (vehicle file), "
             f"got {v.shape[1]} columns"
         )
-    cols = columns if columns is not None else stream_columns(name, v.shape[1])
-    return Series(name=name, t_ns=t, values=v, columns=cols, source=source, unit=unit)
+    return v, unit
 
 
 def _rotor_speed_rad_s(v: FloatArray, unit: str, options: ReadOptions, where: str) -> FloatArray:

@@ -17,6 +17,7 @@ when :func:`choose_stamps` finds it sane; otherwise the log (receive) time.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -34,13 +35,16 @@ __all__ = [
     "COMMAND_TOPIC",
     "MOCAP_TOPIC",
     "RAW_TOPIC",
+    "STAMP_SAMPLES",
     "StampChoice",
+    "StampStats",
     "StreamRule",
     "choose_stamps",
     "converts",
     "field_rule",
     "rules_for",
     "stamp_fields",
+    "stamp_verdict",
     "stamps_from_columns",
 ]
 
@@ -688,6 +692,66 @@ MAX_BACKWARDS_JUMP_S = 1.0
 """A header stamp going back by more than this: log time."""
 
 
+STAMP_SAMPLES = 100_000
+"""The median offset of header stamps to log times is taken from at most about this many evenly
+spaced messages (every ``max(1, n // STAMP_SAMPLES)``-th)."""
+
+
+@dataclass(frozen=True)
+class StampStats:
+    """What :func:`stamp_verdict` needs of a topic's header stamps h and log times.
+
+    Attributes:
+        n: messages.
+        zero: header stamps that are zero or negative (missing).
+        offset_s: median of h − log over every ``max(1, n // STAMP_SAMPLES)``-th message (s);
+            NaN when ``zero``.
+        back: header stamps below the one before.
+        largest_back_s: the largest step back (s), 0 without any.
+    """
+
+    n: int
+    zero: int
+    offset_s: float
+    back: int
+    largest_back_s: float
+
+    @classmethod
+    def of(cls, h: NDArray[np.int64], log: NDArray[np.int64]) -> StampStats:
+        """The statistics of a whole topic."""
+        zero = int(np.count_nonzero(h <= 0))
+        if zero:
+            return cls(int(h.size), zero, math.nan, 0, 0.0)
+        step = max(1, h.size // STAMP_SAMPLES)
+        offset = float(np.median(h[::step] - log[::step])) * 1e-9
+        d = np.diff(h)
+        back = int((d < 0).sum())
+        largest = float(-d.min()) * 1e-9 if back else 0.0
+        return cls(int(h.size), 0, offset, back, largest)
+
+
+def stamp_verdict(topic: str, st: StampStats, kind: StampKind | None
+                  ) -> tuple[Literal["header", "log"], Issue | None]:
+    """Whether a topic with these header-stamp statistics uses its header stamps (see
+    :func:`choose_stamps`), and the Issue when ROS header stamps are rejected."""
+    why = ""
+    if st.zero:
+        why = "all header stamps are zero" if st.zero == st.n else \
+            f"{st.zero} header stamps are zero"
+    elif abs(st.offset_s) > MAX_HEADER_OFFSET_S:
+        why = f"header stamps are {st.offset_s:+.3g} s from the log time"
+    elif st.back > MAX_BACKWARDS_FRACTION * st.n:
+        why = f"{st.back} of {st.n} header stamps go backwards"
+    elif st.back and st.largest_back_s > MAX_BACKWARDS_JUMP_S:
+        why = f"header stamps jump back by {st.largest_back_s:.3g} s"
+    if not why:
+        return "header", None
+    issue = None
+    if kind == "header":
+        issue = Issue("stamp", topic, f"{topic}: {why}; using the log time")
+    return "log", issue
+
+
 def choose_stamps(topic: str, header_ns: NDArray[np.int64] | None, log_ns: NDArray[np.int64],
                   kind: StampKind | None) -> StampChoice:
     """Header stamps when present and sane, else log time.
@@ -702,24 +766,5 @@ def choose_stamps(topic: str, header_ns: NDArray[np.int64] | None, log_ns: NDArr
     if header_ns is None or log.size == 0:
         return StampChoice(log, "log")
     h = np.asarray(header_ns, dtype=np.int64)
-    why = ""
-    if (h <= 0).any():
-        bad = int((h <= 0).sum())
-        why = "all header stamps are zero" if bad == h.size else f"{bad} header stamps are zero"
-    else:
-        step = max(1, h.size // 100_000)  # the median offset of a spread sample is enough
-        offset = float(np.median(h[::step] - log[::step])) * 1e-9
-        d = np.diff(h)
-        back = int((d < 0).sum())
-        if abs(offset) > MAX_HEADER_OFFSET_S:
-            why = f"header stamps are {offset:+.3g} s from the log time"
-        elif back > MAX_BACKWARDS_FRACTION * h.size:
-            why = f"{back} of {h.size} header stamps go backwards"
-        elif back and float(-d.min()) * 1e-9 > MAX_BACKWARDS_JUMP_S:
-            why = f"header stamps jump back by {-d.min() * 1e-9:.3g} s"
-    if not why:
-        return StampChoice(h, "header")
-    issue = None
-    if kind == "header":
-        issue = Issue("stamp", topic, f"{topic}: {why}; using the log time")
-    return StampChoice(log, "log", issue)
+    source, issue = stamp_verdict(topic, StampStats.of(h, log), kind)
+    return StampChoice(h, "header") if source == "header" else StampChoice(log, "log", issue)
