@@ -63,6 +63,7 @@ _MESSAGE_HEAD = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"),
 
 Int64Array = NDArray[np.int64]
 Payloads = Callable[[Int64Array], "NDArray[np.uint8] | Sequence[bytes]"]
+Filler = Callable[[Int64Array, "NDArray[np.uint8]"], None]
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,9 @@ class McapTopic:
             sequence of m ``bytes``.
         size: bytes per message (int), or (n,) sizes.
         metadata: the channel's metadata.
+        fill: for a fixed size, ``(rows, out) -> None`` writing the messages of ``rows`` into
+            ``out``, an (m, size) byte array whose rows need not be adjacent (the records are
+            then laid out without a copy of the payloads); None: ``payload`` is used.
     """
 
     topic: str
@@ -87,6 +91,7 @@ class McapTopic:
     payload: Payloads
     size: int | Int64Array
     metadata: Mapping[str, str] = field(default_factory=dict)
+    fill: Filler | None = None
 
     @classmethod
     def of_messages(cls, topic: str, schema_name: str, schema: str, log_time: Sequence[int],
@@ -135,21 +140,44 @@ def _sources(topics: Sequence[McapTopic]) -> list[_Source]:
 def _records(topics: Sequence[McapTopic], src: _Source, rows: Int64Array
              ) -> NDArray[np.uint8] | list[bytes]:
     """The Message records of ``rows`` of a source: (m, unit bytes), or one bytes per row."""
-    blocks: list[NDArray[np.uint8]] = []
+    first = topics[src.members[0]]
+    if not isinstance(first.size, int):
+        payload = first.payload(rows)
+        head = _heads(rows, src.members[0] + 1, src.log_time[rows])
+        lengths = [_MESSAGE_HEAD.itemsize - 9 + len(d) for d in payload]
+        head["length"] = lengths
+        return [h.tobytes() + bytes(d) for h, d in zip(head, payload, strict=True)]
+    width = sum(_MESSAGE_HEAD.itemsize + int(topics[i].size) for i in src.members)
+    out = np.empty((rows.size, width), dtype=np.uint8)
+    stamps = src.log_time[rows]
+    at = 0
     for i in src.members:
-        payload = topics[i].payload(rows)
-        head = np.zeros(rows.size, dtype=_MESSAGE_HEAD)
-        head["op"] = _OP_MESSAGE
-        head["channel"] = i + 1
-        head["sequence"] = rows
-        head["log_time"] = src.log_time[rows]
-        head["publish_time"] = src.log_time[rows]
-        if not isinstance(payload, np.ndarray):
-            head["length"] = [_MESSAGE_HEAD.itemsize - 9 + len(d) for d in payload]
-            return [h.tobytes() + bytes(d) for h, d in zip(head, payload, strict=True)]
-        head["length"] = _MESSAGE_HEAD.itemsize - 9 + payload.shape[1]
-        blocks += [head.view(np.uint8).reshape(rows.size, -1), payload]
-    return np.concatenate(blocks, axis=1)
+        tp = topics[i]
+        size = int(tp.size)
+        head = _heads(rows, i + 1, stamps)
+        head["length"] = _MESSAGE_HEAD.itemsize - 9 + size
+        out[:, at:at + _MESSAGE_HEAD.itemsize] = head.view(np.uint8).reshape(rows.size, -1)
+        at += _MESSAGE_HEAD.itemsize
+        if tp.fill is not None:
+            tp.fill(rows, out[:, at:at + size])
+        else:
+            payload = tp.payload(rows)
+            if not isinstance(payload, np.ndarray):
+                payload = np.frombuffer(b"".join(payload), np.uint8).reshape(rows.size, size)
+            out[:, at:at + size] = payload
+        at += size
+    return out
+
+
+def _heads(rows: Int64Array, channel: int, stamps: Int64Array) -> NDArray[np.void]:
+    """The fixed parts of the Message records of ``rows`` of one channel (length unset)."""
+    head = np.zeros(rows.size, dtype=_MESSAGE_HEAD)
+    head["op"] = _OP_MESSAGE
+    head["channel"] = channel
+    head["sequence"] = rows
+    head["log_time"] = stamps
+    head["publish_time"] = stamps
+    return head
 
 
 def _chunk(topics: Sequence[McapTopic], sources: Sequence[_Source], which: Int64Array,
@@ -166,7 +194,7 @@ def _chunk(topics: Sequence[McapTopic], sources: Sequence[_Source], which: Int64
         sel = rows[which == s]
         recs = _records(topics, sources[s], np.arange(sel[0], sel[-1] + 1))
         if isinstance(recs, np.ndarray):
-            built[s] = (int(sel[0]), memoryview(recs.tobytes()), recs.shape[1])
+            built[s] = (int(sel[0]), recs.reshape(-1).data, recs.shape[1])
         else:
             built[s] = (int(sel[0]), recs, 0)
     pieces: list[bytes | memoryview] = []

@@ -40,7 +40,7 @@ A Metadata record ``wrenchid.results`` holds ``format_version`` and what the fil
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -77,6 +77,8 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
+Rows = IntArray | slice
+"""Rows of a topic: indices, or a slice for consecutive ones."""
 
 RESULTS_MCAP = "results.mcap"
 """The file name in a replay output directory."""
@@ -223,20 +225,33 @@ class ResultsMcap:
         return np.unique(np.concatenate([[0, n - 1], change - 1, change])).astype(np.int64)
 
     def topics(self) -> list[McapTopic]:
-        """The channels of the file, in :data:`TOPICS` order."""
-        sec, nsec = np.divmod(self.t_ns, 1_000_000_000)
-        stamp: dict[LeafPath, Any] = {("header", "stamp", "sec"): sec,
-                                      ("header", "stamp", "nanosec"): nsec}
+        """The channels of the file, in :data:`TOPICS` order.
+
+        The messages of the grid topics are computed chunk by chunk as the file is written
+        (row-wise operations: the same numbers as on the whole arrays)."""
         body = {"header": {"frame_id": BODY_FRAME}}
-        world_force = world_enu_to_ned(quat_rotate(self.attitude, self.force))
-        world_force[~self.attitude_valid] = np.nan
+
+        def stamp(r: Rows) -> dict[LeafPath, Any]:
+            sec, nsec = np.divmod(self.t_ns[r], 1_000_000_000)
+            return {("header", "stamp", "sec"): sec, ("header", "stamp", "nanosec"): nsec}
+
+        def wrench(r: Rows) -> dict[LeafPath, Any]:
+            return {**stamp(r), **_vec(("wrench", "force"), body_flu_to_frd(self.force[r])),
+                    **_vec(("wrench", "torque"), body_flu_to_frd(self.torque[r]))}
+
+        def force_world(r: Rows) -> dict[LeafPath, Any]:
+            world = world_enu_to_ned(quat_rotate(self.attitude[r], self.force[r]))
+            world[~self.attitude_valid[r]] = np.nan
+            return {**stamp(r), **_vec(("vector",), world)}
+
+        def highpass(r: Rows) -> dict[LeafPath, Any]:
+            return {**stamp(r), **_vec(("vector",), body_flu_to_frd(self.hp[r]))}
+
+        sec, nsec = np.divmod(self.t_ns, 1_000_000_000)
         out = [
-            _grid("wrench", {"header": body["header"], "wrench": {}}, self.t_ns, stamp,
-                  {**_vec(("wrench", "force"), body_flu_to_frd(self.force)),
-                   **_vec(("wrench", "torque"), body_flu_to_frd(self.torque))}),
-            _grid("force_world", {"header": {"frame_id": WORLD_FRAME}}, self.t_ns, stamp,
-                  _vec(("vector",), world_force)),
-            _grid("highpass", body, self.t_ns, stamp, _vec(("vector",), body_flu_to_frd(self.hp))),
+            _grid("wrench", {"header": body["header"], "wrench": {}}, self.t_ns, wrench),
+            _grid("force_world", {"header": {"frame_id": WORLD_FRAME}}, self.t_ns, force_world),
+            _grid("highpass", body, self.t_ns, highpass),
             self._flags_topic(),
             self._tf_topic(sec, nsec),
         ]
@@ -256,10 +271,10 @@ class ResultsMcap:
         layout = FixedLayout.of(typ, example)
         flags = self.flags[rows].astype(np.uint8)
 
-        def payload(r: IntArray) -> NDArray[np.uint8]:
-            return layout.fill(r.size, {("data", j): flags[r, j] for j in range(len(FLAGS))})
+        def columns(r: Rows) -> dict[LeafPath, Any]:
+            return {("data", j): flags[r, j] for j in range(len(FLAGS))}
 
-        return McapTopic(name, typ, schema_text(typ), self.t_ns[rows], payload, layout.size)
+        return _fixed(name, typ, layout, self.t_ns[rows], columns)
 
     def _tf_topic(self, sec: IntArray, nsec: IntArray) -> McapTopic:
         name, typ = TOPICS["tf"]
@@ -276,10 +291,10 @@ class ResultsMcap:
         for j, k in enumerate(("w", "x", "y", "z")):
             cols[(*head, "transform", "rotation", k)] = q[:, j]
 
-        def payload(r: IntArray) -> NDArray[np.uint8]:
-            return layout.fill(r.size, {k: np.asarray(v)[r] for k, v in cols.items()})
+        def columns(r: Rows) -> dict[LeafPath, Any]:
+            return {k: np.asarray(v)[r] for k, v in cols.items()}
 
-        return McapTopic(name, typ, schema_text(typ), self.t_ns[rows], payload, layout.size)
+        return _fixed(name, typ, layout, self.t_ns[rows], columns)
 
     def file_metadata(self) -> dict[str, str]:
         """The ``wrenchid.results`` Metadata record."""
@@ -309,16 +324,25 @@ def _vec(prefix: LeafPath, v: FloatArray) -> dict[LeafPath, FloatArray]:
 
 
 def _grid(name: str, example: Mapping[str, Any], t_ns: IntArray,
-          stamp: Mapping[LeafPath, Any], values: Mapping[LeafPath, FloatArray]) -> McapTopic:
-    """A topic with one message per grid sample."""
+          columns: Callable[[Rows], Mapping[LeafPath, Any]]) -> McapTopic:
+    """A topic with one message per grid sample, ``columns(rows)`` its leaves' values."""
     topic, typ = TOPICS[name]
-    layout = FixedLayout.of(typ, example)
-    cols = {**stamp, **values}
+    return _fixed(topic, typ, FixedLayout.of(typ, example), t_ns, columns)
+
+
+def _fixed(topic: str, typ: str, layout: FixedLayout, t_ns: IntArray,
+           columns: Callable[[Rows], Mapping[LeafPath, Any]]) -> McapTopic:
+    """A topic of messages of one layout, with ``columns(rows)`` the values of their leaves."""
 
     def payload(r: IntArray) -> NDArray[np.uint8]:
-        return layout.fill(r.size, {k: np.asarray(v)[r] for k, v in cols.items()})
+        return layout.fill(r.size, columns(r))
 
-    return McapTopic(topic, typ, schema_text(typ), t_ns, payload, layout.size)
+    def fill(r: IntArray, out: NDArray[np.uint8]) -> None:
+        # consecutive rows (the grid topics' in a chunk) as a slice: views, not copies
+        run = r.size > 0 and int(r[-1]) - int(r[0]) + 1 == r.size
+        layout.fill_into(out, columns(slice(int(r[0]), int(r[-1]) + 1) if run else r))
+
+    return McapTopic(topic, typ, schema_text(typ), t_ns, payload, layout.size, fill=fill)
 
 
 def _time(ns: int) -> dict[str, int]:

@@ -237,10 +237,22 @@ class FixedLayout:
         Raises:
             KeyError: a path that is not a numeric leaf of the layout.
         """
-        out = np.tile(self.template, (n, 1))
+        out = np.empty((n, self.size), dtype=np.uint8)
+        self.fill_into(out, columns)
+        return out
+
+    def fill_into(self, out: NDArray[np.uint8], columns: Mapping[LeafPath, ArrayLike]) -> None:
+        """:meth:`fill` into ``out``, an (n, k) byte array whose rows need not be adjacent
+        (a column block of a wider array): each value is written in place, without
+        temporaries.
+
+        Raises:
+            KeyError: a path that is not a numeric leaf of the layout.
+        """
+        n = out.shape[0]
+        out[:] = self.template
         for path, values in columns.items():
             off, typ = self.offsets[path]
-            col = np.ascontiguousarray(np.broadcast_to(np.asarray(values), (n,)),
-                                       dtype=_NUMPY[typ])
-            out[:, off:off + col.itemsize] = col.view(np.uint8).reshape(n, col.itemsize)
-        return out
+            dtype = np.dtype(_NUMPY[typ])
+            dst = out[:, off:off + dtype.itemsize].view(dtype)[:, 0]
+            dst[:] = np.broadcast_to(np.asarray(values), (n,))
