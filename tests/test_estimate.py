@@ -7,6 +7,7 @@ closed form for steps (f (1 − e^{−K t})) or integrated on a 50x finer grid f
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import replace
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from _wrench_truth import Truth, lowpass_truth, simulate, to_flight
 from wrenchid.errors import ConfigError, StreamMissing, VehicleError
 from wrenchid.estimate import (
     METHODS,
+    ChunkedEstimator,
     EstimatorGains,
     EstimatorInput,
     StreamingEstimator,
@@ -169,6 +171,37 @@ def test_streaming_matches_vectorised(hummingbird: Vehicle, rng: np.random.Gener
     stream.reset()
     f0, m0 = stream.step(inp.accel[0], inp.gyro[0], q[0], inp.tau[0], inp.velocity[0])
     assert not f0.any() and not m0.any()
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_chunked_estimator_equals_the_whole_flight(hummingbird: Vehicle,
+                                                   rng: np.random.Generator, method: str) -> None:
+    """A flight fed in chunks cut anywhere (one sample, across the vectorised code's internal
+    blocks of 65 536, a chunk of two) gives the whole-flight estimate to 1e-12 of its peak, with
+    a CoG offset and the acceleration method's carried gyro sample; cut at multiples of the
+    internal block, bit for bit (the same operations in the same order)."""
+    n = 140_000
+    t = np.arange(n) * DT
+    q = rng.normal(size=(n, 4)) * 0.05 + np.array([1.0, 0.0, 0.0, 0.0])
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    inp = EstimatorInput(t=t, accel=rng.normal(size=(n, 3)), gyro=rng.normal(size=(n, 3)),
+                         attitude=q, tau=rng.normal(size=(n, 6)),
+                         velocity=rng.normal(size=(n, 3)))
+    veh = replace(hummingbird, cog=np.array([0.003, -0.002, 0.01]))
+    gains = EstimatorGains([40.0, 50.0, 60.0], [20.0, 30.0, 35.0])
+    whole = estimate(inp, veh, gains, method)
+    for cuts in ([0, 1, 3, 5000, 65_535, 65_537, 70_000, 139_998, n], [0, 65_536, 131_072, n]):
+        chunked = ChunkedEstimator(veh, inp.dt, gains, method)
+        parts = [chunked.add(EstimatorInput(t=t[a:b], accel=inp.accel[a:b],
+                                            gyro=inp.gyro[a:b], attitude=q[a:b],
+                                            tau=inp.tau[a:b], velocity=inp.velocity[a:b]))
+                 for a, b in itertools.pairwise(cuts)]
+        for name in ("force", "torque"):
+            got = np.concatenate([getattr(p, name) for p in parts])
+            ref = getattr(whole, name)
+            assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max(), name
+            if cuts[1] == 65_536:
+                np.testing.assert_array_equal(got, ref)
 
 
 def test_estimators_agree_where_their_assumptions_hold(

@@ -63,12 +63,13 @@ from wrenchid.estimate.inputs import (
 )
 from wrenchid.estimate.propulsion import PropulsionUsed
 from wrenchid.estimate.streaming import StreamingEstimator
-from wrenchid.estimate.vectorised import WrenchEstimate, estimate
+from wrenchid.estimate.vectorised import ChunkedEstimator, WrenchEstimate, estimate
 
 __all__ = [
     "METHODS",
     "TORQUE_MODELS",
     "BiasReport",
+    "ChunkedEstimator",
     "ControlWrench",
     "EstimatorGains",
     "EstimatorInput",

@@ -21,6 +21,7 @@ if TYPE_CHECKING:
 
 
 __all__ = [
+    "ChunkedEstimator",
     "WrenchEstimate",
     "estimate",
 ]
@@ -106,21 +107,54 @@ def estimate(
     else:
         inp, _ = estimator_input(data, vehicle, method, torque_model)
         tm = torque_model
-    if method == "momentum" and inp.velocity is None:
-        raise StreamMissing("estimator input: `method` momentum needs the velocity (m/s, "
-                            "world NED), got none")
-    dt = inp.dt
-    core = _Core(vehicle, g, dt, method)
-    n = inp.t.shape[0]
-    # column-major results: each axis is one contiguous row, exposed as (n, 3) views
-    force = np.empty((3, n))
-    torque = np.empty((3, n))
-    for lo in range(0, n, _CHUNK):
-        hi = min(n, lo + _CHUNK)
-        vel = inp.velocity[lo:hi] if inp.velocity is not None else None
-        core.block(inp.accel[lo:hi], inp.gyro[lo:hi], inp.attitude[lo:hi], inp.tau[lo:hi], vel,
-                   force[:, lo:hi], torque[:, lo:hi])
-    return WrenchEstimate(inp.t, force.T, torque.T, method, g, tm, inp.t0_ns)
+    est = ChunkedEstimator(vehicle, inp.dt, g, method).add(inp)
+    return WrenchEstimate(est.t, est.force, est.torque, method, g, tm, inp.t0_ns)
+
+
+class ChunkedEstimator:
+    """:func:`estimate` of a flight given in consecutive time chunks: the filter states (and
+    the previous gyro sample of ``acceleration``) are carried from one chunk to the next, so
+    the chunks' estimates joined are the whole-flight estimate, sample for sample, for a
+    whole-flight run with the same ``dt``.
+
+    Args:
+        vehicle: mass 𝓜, inertia 𝓘, CoG r_g.
+        dt: the grid interval (s), the same for every chunk (a chunk may hold one sample).
+        gains: K_I,f and K_I,m (default 50 and 30 1/s).
+        method: ``hybrid`` (default), ``momentum`` or ``acceleration``.
+
+    Raises:
+        ConfigError: an unknown ``method``.
+    """
+
+    def __init__(self, vehicle: Vehicle, dt: float, gains: EstimatorGains | None = None,
+                 method: str = "hybrid") -> None:
+        if method not in METHODS:
+            raise ConfigError(f"`method`: expected one of {', '.join(METHODS)}, got "
+                              f"{method!r}", param="method")
+        self.gains = gains if gains is not None else EstimatorGains()
+        self.method = method
+        self._core = _Core(vehicle, self.gains, float(dt), method)
+
+    def add(self, inp: EstimatorInput) -> WrenchEstimate:
+        """The estimate over the next chunk (its ``t`` continues the previous chunk's grid).
+
+        Raises:
+            StreamMissing: ``momentum`` without the velocity.
+        """
+        if self.method == "momentum" and inp.velocity is None:
+            raise StreamMissing("estimator input: `method` momentum needs the velocity (m/s, "
+                                "world NED), got none")
+        n = inp.t.shape[0]
+        force = np.empty((3, n))
+        torque = np.empty((3, n))
+        for lo in range(0, n, _CHUNK):
+            hi = min(n, lo + _CHUNK)
+            vel = inp.velocity[lo:hi] if inp.velocity is not None else None
+            self._core.block(inp.accel[lo:hi], inp.gyro[lo:hi], inp.attitude[lo:hi],
+                             inp.tau[lo:hi], vel, force[:, lo:hi], torque[:, lo:hi])
+        return WrenchEstimate(inp.t, force.T, torque.T, self.method, self.gains, "given",
+                              inp.t0_ns)
 
 
 class _Core:
