@@ -288,37 +288,58 @@ def hemisphere_align(q_src: ArrayLike, carry: QuatCarry | None = None
     return qs, out_carry
 
 
+_SLERP_BLOCK = 16384
+"""Query times slerped at once by :func:`slerp_aligned`: its temporaries stay in the cache."""
+
+
 def slerp_aligned(t: ArrayLike, t_src: ArrayLike, q_aligned: ArrayLike) -> FloatArray:
     """:func:`slerp` of quaternions already passed through :func:`hemisphere_align`.
 
     ``t_src`` may be a part of a longer sequence that brackets the query times ``t``: the result
-    is the same as with the whole sequence.
+    is the same as with the whole sequence. The queries are taken in blocks of
+    :data:`_SLERP_BLOCK` (row-wise arithmetic: the same numbers as all at once).
     """
     tq = np.asarray(t, dtype=float)
     ts = np.asarray(t_src, dtype=float)
     qs = np.asarray(q_aligned, dtype=float)
     if ts.size == 1:
         return quat_normalize(np.repeat(qs, tq.size, axis=0))
-    cos_k = np.minimum(np.abs(np.einsum("ij,ij->i", qs[1:], qs[:-1])), 1.0)
-    # per-interval arc, computed once per source interval rather than per query
-    theta_k = np.arccos(cos_k)
-    sin_k = np.sin(theta_k)
     idx = np.clip(np.searchsorted(ts, tq, side="right") - 1, 0, ts.size - 2)
+    out: FloatArray = np.empty((tq.size, 4))
+    for a in range(0, tq.size, _SLERP_BLOCK):
+        b = min(tq.size, a + _SLERP_BLOCK)
+        _slerp_block(tq[a:b], ts, qs, idx[a:b], out[a:b])
+    return out
+
+
+def _slerp_block(tq: FloatArray, ts: FloatArray, qs: FloatArray, idx: NDArray[np.intp],
+                 out: FloatArray) -> None:
+    """Slerp of the queries ``tq`` in the source intervals ``idx`` into ``out``."""
+    lo, hi = int(idx.min()), int(idx.max()) + 2
+    if hi - lo <= 2 * idx.size + 2:
+        # the arcs once per source interval of the block's span rather than per query
+        q = qs[lo:hi]
+        theta_k = np.arccos(np.minimum(np.abs(np.einsum("ij,ij->i", q[1:], q[:-1])), 1.0))
+        sin_k = np.sin(theta_k)
+        j = idx - lo
+        theta, sin = theta_k[j], sin_k[j]
+        q0, q1 = q[j], q[j + 1]
+    else:  # scattered queries: the arcs of their own intervals
+        q0, q1 = qs[idx], qs[idx + 1]
+        theta = np.arccos(np.minimum(np.abs(np.einsum("ij,ij->i", q1, q0)), 1.0))
+        sin = np.sin(theta)
     t0 = ts[idx]
     dt = ts[idx + 1] - t0
     h = np.clip((tq - t0) / np.where(dt > 0.0, dt, 1.0), 0.0, 1.0)
-    theta = theta_k[idx]
-    sin = sin_k[idx]
     small = sin < 1e-9
     inv = 1.0 / np.where(small, 1.0, sin)
     w0 = np.where(small, 1.0 - h, np.sin((1.0 - h) * theta) * inv)
     w1 = np.where(small, h, np.sin(h * theta) * inv)
-    out: FloatArray = qs[idx] * w0[:, None]
-    out += qs[idx + 1] * w1[:, None]
+    np.multiply(q0, w0[:, None], out=out)
+    out += q1 * w1[:, None]
     scale = 1.0 / np.sqrt(np.einsum("ij,ij->i", out, out))
     scale[out[:, 0] < 0.0] *= -1.0
     out *= scale[:, None]
-    return out
 
 
 def slerp(t: ArrayLike, t_src: ArrayLike, q_src: ArrayLike) -> FloatArray:
