@@ -13,6 +13,7 @@ reads its summary).
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -197,13 +198,18 @@ class ReplayOutputs:
                    ResultsMcap.from_result(result) if mcap else None)
 
     def write(self, tx: Transaction, out_dir: str | Path) -> list[Path]:
-        """Write the files into ``out_dir`` in the transaction ``tx``."""
+        """Write the files into ``out_dir`` in the transaction ``tx``; ``results.mcap`` in a
+        worker thread while the tables are written (Parquet encoding and zstd release the
+        GIL)."""
         out = Path(out_dir)
-        written = [self.estimate.write(tx, out / REPLAY_FILES[0]),
-                   self.events.write(tx, out / REPLAY_FILES[1]),
-                   self.run.write(tx, out / REPLAY_FILES[2])]
-        if self.mcap is not None:
-            written.append(self.mcap.write(tx, out / RESULTS_MCAP))
+        run = self.run.write(tx, out / REPLAY_FILES[2])  # creates the directory first
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            mcap = None if self.mcap is None else pool.submit(self.mcap.write, tx,
+                                                               out / RESULTS_MCAP)
+            written = [self.estimate.write(tx, out / REPLAY_FILES[0]),
+                       self.events.write(tx, out / REPLAY_FILES[1]), run]
+            if mcap is not None:
+                written.append(mcap.result())
         return written
 
     @classmethod
