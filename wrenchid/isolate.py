@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import scipy  # scipy.signal loads on first use: readers of results never pay for it
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import lfilter
 
 from wrenchid.errors import ConfigError, DataError
 from wrenchid.estimate import first_order_lowpass
@@ -243,7 +243,7 @@ def contact_wrench(est: WrenchEstimate) -> tuple[FloatArray, FloatArray]:
 def _highpass(x: FloatArray, b: FloatArray, a: FloatArray) -> FloatArray:
     out = np.empty_like(x)
     for j in range(x.shape[1]):
-        out[:, j] = lfilter(b, a, x[:, j])
+        out[:, j] = scipy.signal.lfilter(b, a, x[:, j])
     return out
 
 

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
+import scipy  # scipy.signal loads on first use: readers of results never pay for it
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import lfilter
 
 from wrenchid.errors import ConfigError
 
@@ -135,5 +135,5 @@ def first_order_lowpass(u: ArrayLike, k: ArrayLike, dt: float) -> FloatArray:
         v = np.empty(u2.shape[0])
         v[0] = 0.0
         v[1:] = b1[j] * u2[1:, j] + b0[j] * u2[:-1, j]
-        out[:, j] = lfilter([1.0], [1.0, -a[j]], v)
+        out[:, j] = scipy.signal.lfilter([1.0], [1.0, -a[j]], v)
     return out[:, 0] if single else out

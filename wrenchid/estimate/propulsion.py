@@ -47,8 +47,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import scipy  # scipy.signal loads on first use: readers of results never pay for it
 from numpy.typing import NDArray
-from scipy import signal
 
 from wrenchid.errors import DataError, VehicleError
 
@@ -146,10 +146,10 @@ def first_order_lag(values: FloatArray, dt: float, tau: float) -> FloatArray:
     u = np.nan_to_num(np.asarray(values, dtype=float))
     a = math.exp(-dt / tau)
     b_coef, a_coef = np.array([0.0, 1.0 - a]), np.array([1.0, -a])
-    zi0 = signal.lfilter_zi(b_coef, a_coef)
+    zi0 = scipy.signal.lfilter_zi(b_coef, a_coef)
     out: FloatArray = np.empty_like(u)
     for j in range(u.shape[1]):
-        out[:, j] = signal.lfilter(b_coef, a_coef, u[:, j], zi=zi0 * u[0, j])[0]
+        out[:, j] = scipy.signal.lfilter(b_coef, a_coef, u[:, j], zi=zi0 * u[0, j])[0]
     return out
 
 

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import scipy  # scipy.signal loads on first use: readers of results never pay for it
 from numpy.typing import NDArray
-from scipy.signal import lfilter
 
 from wrenchid.errors import ConfigError, StreamMissing
 from wrenchid.estimate.filters import _CHUNK, METHODS, EstimatorGains, first_order_coefficients
@@ -235,7 +235,7 @@ class _Core:
         zf = np.empty(3)
         for j in range(3):
             zi = -b1[j] * u[0, j] if self.first else z[j]
-            out[j], zo = lfilter([b1[j], b0[j]], [1.0, -a[j]], u[:, j], zi=[zi])
+            out[j], zo = scipy.signal.lfilter([b1[j], b0[j]], [1.0, -a[j]], u[:, j], zi=[zi])
             zf[j] = zo[0]
         return zf
 
@@ -257,7 +257,7 @@ class _Core:
                 v[0] = 0.0
             else:
                 v[0] += z[j]
-            out[j], zo = lfilter([1.0], [1.0, -a[j]], v, zi=[0.0])
+            out[j], zo = scipy.signal.lfilter([1.0], [1.0, -a[j]], v, zi=[0.0])
             zf[j] = r[-1] + zo[0]
         return zf
 
