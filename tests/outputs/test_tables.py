@@ -3,6 +3,7 @@ versions, newer versions refused, malformed files named with the column (and lin
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -19,8 +20,9 @@ from wrenchid.outputs import (
     FT_COLUMNS,
     EstimateTable,
     EventsTable,
+    tables,
 )
-from wrenchid.outputs.tables import EstimateMeta
+from wrenchid.outputs.tables import EstimateMeta, EstimateWriter
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMO_EVENTS = sorted((ROOT / "reports" / "demo").glob("replay_*/events.csv"))
@@ -57,6 +59,27 @@ def test_estimate_round_trip(tmp_path: Path) -> None:
     c = EstimateTable.read(_save(_table(ft=False), tmp_path / "no_ft.parquet"))
     assert c.ft is None
     assert tuple(pq.read_schema(tmp_path / "no_ft.parquet").names) == ESTIMATE_COLUMNS
+
+
+def test_estimate_written_in_pieces_is_the_same_file(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """Pieces of any size (one row, across row groups, empty) give the bytes of the whole table
+    written at once, row groups included; with rows kept only until a row group is full."""
+    monkeypatch.setattr(tables, "ROW_GROUP", 16)
+    whole = _table(n=50)
+    ref = _save(whole, tmp_path / "whole.parquet").read_bytes()
+    assert pq.ParquetFile(tmp_path / "whole.parquet").metadata.num_row_groups == 4
+    for cuts in ([0, 50], [0, 1, 2, 17, 17, 40, 50], list(range(0, 51, 5))):
+        path = tmp_path / f"pieces_{len(cuts)}.parquet"
+        with EstimateWriter(path) as w:
+            for a, b in itertools.pairwise(cuts):
+                w.append(whole.rows(a, b))
+                assert w._rows < 16
+        assert path.read_bytes() == ref
+    empty = tmp_path / "empty.parquet"
+    _save(_table(n=0), empty)
+    assert pq.read_table(empty).num_rows == 0
+    assert tuple(pq.read_schema(empty).names) == ESTIMATE_COLUMNS + FT_COLUMNS
 
 
 def test_estimate_of_older_layouts(tmp_path: Path) -> None:

@@ -60,6 +60,7 @@ from wrenchid.outputs.tables import (
     EVENTS_FORMAT_VERSION,
     FT_COLUMNS,
     EstimateTable,
+    EstimateWriter,
     EventsTable,
 )
 
@@ -81,6 +82,7 @@ __all__ = [
     "Column",
     "ControlRecord",
     "EstimateTable",
+    "EstimateWriter",
     "EventRecord",
     "EventsTable",
     "FailuresTable",

@@ -43,8 +43,10 @@ __all__ = [
     "EVENT_COLUMNS",
     "EVENT_REQUIRED",
     "FT_COLUMNS",
+    "ROW_GROUP",
     "EstimateMeta",
     "EstimateTable",
+    "EstimateWriter",
     "EventsTable",
 ]
 
@@ -81,6 +83,9 @@ EVENT_REQUIRED: tuple[str, ...] = EVENT_COLUMNS[:5]
 
 EVENTS_FORMAT_VERSION = 1
 """The version of ``events.csv`` this wrenchid writes and the newest it reads."""
+
+ROW_GROUP = 1 << 20
+"""Rows per row group of ``estimate.parquet`` (pyarrow's default)."""
 
 _XYZ = ("x", "y", "z")
 
@@ -193,10 +198,21 @@ class EstimateTable:
         meta = {ESTIMATE_META: dumps((self.meta or EstimateMeta()).to_dict(), indent=None)}
         return pa.table(cols, metadata=meta)
 
+    def rows(self, a: int, b: int) -> EstimateTable:
+        """Rows ``a .. b-1`` (views of the columns)."""
+        def part(x: Any) -> Any:
+            return None if x is None else x[a:b]
+
+        return EstimateTable(self.t[a:b], self.force[a:b], self.torque[a:b], part(self.t_ns),
+                             part(self.cd), part(self.cd0), part(self.contact), part(self.hp),
+                             part(self.ft), self.meta)
+
     def write(self, tx: Transaction, path: str | Path) -> Path:
-        """Write ``estimate.parquet`` at ``path`` in the transaction ``tx``."""
-        # dictionary encoding only costs time on float columns
-        pq.write_table(self.to_arrow(), tx.reserve(path), use_dictionary=False)
+        """Write ``estimate.parquet`` at ``path`` in the transaction ``tx``, one row group of
+        :data:`ROW_GROUP` rows at a time (:class:`EstimateWriter`)."""
+        with EstimateWriter(tx.reserve(path)) as w:
+            for a in range(0, max(len(self), 1), ROW_GROUP):
+                w.append(self.rows(a, a + ROW_GROUP))
         return Path(path)
 
     @classmethod
@@ -261,6 +277,57 @@ class EstimateTable:
             ft = np.column_stack([num(c) for c in FT_COLUMNS])
         return cls(t, force, torque, t_ns, flag("cd"), flag("cd0"), flag("contact"), hp, ft,
                    meta)
+
+
+class EstimateWriter:
+    """``estimate.parquet`` written from consecutive pieces of the table (a replay in time
+    chunks): rows are kept only until a row group of :data:`ROW_GROUP` rows is full, and the
+    file is the one :meth:`EstimateTable.write` writes of the whole table (the same row groups).
+    The columns and the metadata are those of the first piece.
+
+    Args:
+        path: the file to write (a path reserved in a :class:`~wrenchid.fileio.Transaction`).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._writer: pq.ParquetWriter | None = None
+        self._pending: list[pa.Table] = []
+        self._rows = 0
+
+    def __enter__(self) -> EstimateWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def append(self, piece: EstimateTable) -> None:
+        """Add the next rows."""
+        self._pending.append(piece.to_arrow())
+        self._rows += len(piece)
+        if self._rows >= ROW_GROUP:
+            table = pa.concat_tables(self._pending)
+            full = (table.num_rows // ROW_GROUP) * ROW_GROUP
+            self._write(table.slice(0, full))
+            rest = table.slice(full)
+            self._pending, self._rows = [rest], rest.num_rows
+
+    def close(self) -> None:
+        """Write the last rows and close the file (a table of no rows when nothing came)."""
+        if self._pending and (self._rows or self._writer is None):
+            self._write(pa.concat_tables(self._pending))
+        self._pending, self._rows = [], 0
+        if self._writer is None:
+            self._write(EstimateTable(np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+                                      ).to_arrow())
+        assert self._writer is not None
+        self._writer.close()
+
+    def _write(self, table: pa.Table) -> None:
+        if self._writer is None:
+            # dictionary encoding only costs time on float columns
+            self._writer = pq.ParquetWriter(self.path, table.schema, use_dictionary=False)
+        self._writer.write_table(table, row_group_size=ROW_GROUP)
 
 
 def _read_parquet(p: Path) -> pa.Table:
