@@ -154,6 +154,8 @@ FLAGS: dict[str, str] = {
     "c2": "--c2",
     "state": "--state",
     "q_form": "--q-form",
+    "rotor_efficiency": "--rotor-efficiency",
+    "log": "--log",
 }
 """Library parameter name -> the option that sets it. Library messages name a parameter in
 backquotes (```topics``` ...); :func:`cli_text` shows the option instead."""

@@ -74,7 +74,8 @@ polystyrene block, heavily filtered estimate; --reaction, --speed, --force-limit
 collision found by wrenchid replay, re-flown with another reaction; --from REPLAY_DIR, --event ID,
 --reaction, --material, --normal, --force-limit, --vehicle), multi-collision (Fig. 20), load
 (Fig. 17; --virtual-mass, --load-mass), wind-wall, takeoff-landing, ft-stand (Table IV on a F/T
-sensor), excitation (identification flight).
+sensor), excitation (identification flight). Any scenario: --rotor-efficiency (a weak rotor
+the controller does not know of), --log commands (normalised motor commands, no rotor speeds).
 Stamps count from --start-time (default 2017-12-14T00:00:00Z)."""
 
 
@@ -141,6 +142,17 @@ StartTimeOpt = Annotated[
     typer.Option("--start-time", help="Stamp of t = 0: ISO 8601 UTC (2026-03-01T12:00:00Z) "
                  "or integer nanoseconds since the epoch; default 2017-12-14T00:00:00Z."),
 ]
+EfficiencyOpt = Annotated[
+    str | None,
+    typer.Option("--rotor-efficiency", help="Thrust factor of every true rotor, E1,...,EN "
+                 "(e.g. 1,0.9,1,1: rotor 2 gives 10 % less thrust at the same speed, as a "
+                 "chipped propeller); the controller keeps the vehicle file's. Any scenario."),
+]
+LogOpt = Annotated[
+    str, typer.Option("--log", help="What the log holds of the rotors: speeds (measured and "
+                      "commanded speeds, currents) or commands (normalised thrust commands "
+                      "only, as a vehicle with PWM ESCs logs them).")
+]
 TruthOpt = Annotated[
     str,
     typer.Option("--truth", help="truth.parquet columns: full (default) or compact (state, "
@@ -167,6 +179,7 @@ def simulate_command(
     load_mass: LoadMassOpt = None, duration: DurationOpt = None, rate: RateOpt = None,
     source: FromOpt = None, event: EventOpt = None, material: MaterialOpt = None,
     normal: NormalOpt = None, start_time: StartTimeOpt = None, truth: TruthOpt = "full",
+    rotor_efficiency: EfficiencyOpt = None, log: LogOpt = "speeds",
 ) -> None:
     from wrenchid.sim.output import summarise, write_outputs
     from wrenchid.sim.runner import START_NS
@@ -177,6 +190,9 @@ def simulate_command(
         "reaction": reaction, "speed": speed, "force_limit": force_limit,
         "virtual_mass": virtual_mass, "load_mass": load_mass, "from": source, "event": event,
         "material": material, "normal": normal})
+    if rotor_efficiency is not None:
+        options["rotor_efficiency"] = _factors(rotor_efficiency)
+    options["log"] = log
     sc = _scenario(scenario, vehicle, source, event, duration, rate, options)
     if start_ns + round(sc.duration * 1e9) > _INT64_MAX:
         raise ConfigError(f"--start-time: expected a start whose last stamp fits in int64 "
@@ -187,6 +203,15 @@ def simulate_command(
     compact = truth == "compact"
     paths = write_outputs(result, output, fmt, single_precision=compact, compact_truth=compact)
     typer.echo("\n".join(_summary(sc, summarise(result), elapsed, seed, start_ns, paths)))
+
+
+def _factors(text: str) -> list[float]:
+    """``E1,...,EN`` as numbers; their count and range are the library's to check."""
+    try:
+        return [float(p.strip()) for p in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"--rotor-efficiency: expected comma-separated numbers E1,...,EN "
+                          f"(one per rotor), got {text!r}") from None
 
 
 def _check_choices(scenario: str, fmt: str, truth: str, output: Path) -> None:

@@ -102,6 +102,9 @@ class Scenario:
         detector: online detector, or a factory ``dt -> detector``; None: no detection.
         sensors: sensor models.
         nominal: the vehicle the controller and estimator believe in (default: the truth).
+        log: what the log holds of the rotors (:data:`wrenchid.sim.faults.LOG_KINDS`):
+            ``speeds`` (measured and commanded speeds, currents) or ``commands`` (normalised
+            thrust commands only, as a vehicle with PWM ESCs logs them).
         metadata: extra key-values for the truth file (reaction, parameters...).
     """
 
@@ -125,6 +128,7 @@ class Scenario:
     detector: Any = None
     sensors: SensorSuite = field(default_factory=SensorSuite)
     nominal: Vehicle | None = None
+    log: str = "speeds"
     metadata: dict[str, Any] = field(default_factory=dict)
 
 

@@ -33,7 +33,7 @@ to the coaxial hexacopter of Table IV (``datasets/vehicles``); any vehicle file 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -47,6 +47,7 @@ from wrenchid.estimate import EstimatorGains, StreamingEstimator
 from wrenchid.frames import GRAVITY, quat_to_matrix
 from wrenchid.sim.contact import FLOOR, POLYCARBONATE, POLYSTYRENE, ContactMaterial, Plane
 from wrenchid.sim.control import CascadedController, Impedance
+from wrenchid.sim.faults import LOG_KINDS, nominal_thrust_max, with_rotor_efficiency
 from wrenchid.sim.forces import AppliedForce
 from wrenchid.sim.interface import ControlInput, Controller, ControlOutput
 from wrenchid.sim.physics import contact_points
@@ -689,7 +690,8 @@ MAX_DURATION = 86400.0
 """Longest simulation :func:`build` accepts (s)."""
 
 
-def build(name: str, vehicle: Vehicle | None = None, duration: float | None = None,
+def build(name: str, vehicle: Vehicle | None = None, duration: float | None = None, *,
+          rotor_efficiency: Sequence[float] | None = None, log: str = "speeds",
           **options: Any) -> Scenario:
     """The scenario ``name`` with the given (or default) vehicle.
 
@@ -698,9 +700,18 @@ def build(name: str, vehicle: Vehicle | None = None, duration: float | None = No
     scenario's ``metadata["k_q1_sign_flipped"]`` lists them (the Table IV hexacopter's
     ``upper`` and ``lower``).
 
+    Args:
+        rotor_efficiency: (N,) thrust factors η_i of the true rotors
+            (:func:`wrenchid.sim.faults.with_rotor_efficiency`); the controller and estimator
+            keep the vehicle file's. ``metadata["rotor_efficiency"]`` records them.
+        log: ``speeds`` or ``commands`` (:data:`wrenchid.sim.faults.LOG_KINDS`).
+
     Raises:
         ConfigError: an unknown scenario name or an option out of range.
     """
+    if log not in LOG_KINDS:
+        raise ConfigError(f"`log`: expected one of {', '.join(LOG_KINDS)}, got {log!r}",
+                          param="log")
     if name not in SCENARIOS:
         raise ConfigError(f"scenario: expected one of {', '.join(SCENARIOS)}, got {name!r}")
     if duration is not None and not 0 < duration <= MAX_DURATION:
@@ -716,4 +727,12 @@ def build(name: str, vehicle: Vehicle | None = None, duration: float | None = No
     flipped = [g for g in v.propulsion if usable.propulsion[g].k_q1 != v.propulsion[g].k_q1]
     sc = SCENARIOS[name](usable, duration=duration, **options)
     sc.metadata["k_q1_sign_flipped"] = flipped
+    if log == "commands":
+        nominal_thrust_max(sc.nominal or sc.vehicle)    # the commands' full scale is known
+        sc = replace(sc, log=log, metadata={**sc.metadata, "log": log})
+    if rotor_efficiency is not None:
+        truth = with_rotor_efficiency(sc.vehicle, rotor_efficiency)
+        sc = replace(sc, vehicle=truth, nominal=sc.nominal or sc.vehicle,
+                     metadata={**sc.metadata,
+                               "rotor_efficiency": [float(e) for e in rotor_efficiency]})
     return sc

@@ -85,6 +85,7 @@ from numpy.typing import NDArray
 from wrenchid.fileio import Transaction, dumps
 from wrenchid.frames import quat_rotate
 from wrenchid.recording import Series, Source, stream_columns
+from wrenchid.sim.faults import normalised_thrust_commands
 from wrenchid.sim.physics import OUT
 from wrenchid.sim.runner import SimResult
 from wrenchid.sim.sensors import interval_means, noisy_quaternions, sample_ticks
@@ -324,7 +325,9 @@ def sensor_streams(result: SimResult) -> dict[str, Series]:
 
     Streams: ``imu``, ``attitude`` (the onboard estimate, IMU rate), ``mocap_attitude``,
     ``position``, ``velocity``, ``rotor_speed``, ``rotor_current`` (when K_q0 is known),
-    ``actuator_command`` (commanded rotor speeds, rad/s), ``wrench_command``, and for a vehicle
+    ``actuator_command`` (commanded rotor speeds, rad/s), ``wrench_command``; with
+    ``Scenario.log`` = ``commands`` the normalised thrust commands (unit 1) of
+    :func:`wrenchid.sim.faults.normalised_thrust_commands` instead of all four; for a vehicle
     on a F/T sensor ``ft_wrench`` in the **sensor's own frame** (as the sensor logs it; the
     readers move it to the body origin with the vehicle's ``ft_sensor``). Values are the truth
     at the measurement tick, or for the interval-mean sensors (IMU, ESC speeds and currents,
@@ -369,11 +372,12 @@ def sensor_streams(result: SimResult) -> dict[str, Series]:
     if sens.velocity.enabled:
         m, st = ticks("velocity")
         add("velocity", st, meas["velocity"][m], "mocap")
-    if sens.rotor_speed.enabled:
+    speeds = sc.log != "commands"
+    if sens.rotor_speed.enabled and speeds:
         m, st = ticks("rotor_speed")
         add("rotor_speed", st, meas["rotor_speed"][m], "esc", "rad/s")
     current = r.mean_rotor_current()
-    if sens.rotor_current.enabled and current is not None:
+    if sens.rotor_current.enabled and current is not None and speeds:
         m, st = ticks("rotor_current")
         vals = interval_means(current, m, sens.rotor_current.stride(rate, "rotor_current"))
         vals = vals + r.noise["rotor_current"][m] * sens.rotor_current.noise_vector(nr)
@@ -381,8 +385,13 @@ def sensor_streams(result: SimResult) -> dict[str, Series]:
         add("rotor_current", st, vals, "esc", "A")
     if sens.command.enabled:
         m, st = ticks("command")
-        add("actuator_command", st, r.command[m], "command", "rad/s")
-        if sc.controller is not None:
+        if speeds:
+            add("actuator_command", st, r.command[m], "command", "rad/s")
+        else:
+            add("actuator_command", st,
+                normalised_thrust_commands(sc.nominal or r.vehicle, r.command[m]), "command",
+                "1")
+        if sc.controller is not None and speeds:
             add("wrench_command", st, r.wrench_command[m], "command")
     ft = r.vehicle.ft_sensor
     if sens.ft.enabled and ft is not None:

@@ -15,6 +15,8 @@ topic                  ROS 2 type (ROS 1 type)            content
                        (mav_msgs/Actuators)               (``angular_velocities``), rad/s
 /command/motor_speed   actuator_msgs/msg/Actuators        commanded rotor speeds, rad/s
                        (mav_msgs/Actuators)
+/command/motor_thrust  actuator_msgs/msg/Actuators        command-only logs: normalised thrust
+                       (mav_msgs/Actuators)               commands in ``normalized`` (0..1)
 /motor_current         wrenchid_msgs/msg/MotorCurrents    motor currents ``current[]`` (A)
 /command/wrench        geometry_msgs/msg/WrenchStamped    commanded control wrench (body FLU)
 /ft_sensor/wrench      geometry_msgs/msg/WrenchStamped    F/T wrench in the sensor's own axes
@@ -56,8 +58,8 @@ from wrenchid.frames import body_flu_to_frd, world_enu_to_ned, world_quat_ros_to
 from wrenchid.logs.csv import write_csv
 from wrenchid.recording import Series
 
-__all__ = ["FORMATS", "READ_TOPICS", "ROS1_EXTRA_TYPES", "ROS2_EXTRA_TYPES", "TOPICS",
-           "write_log"]
+__all__ = ["COMMAND_THRUST_TOPIC", "FORMATS", "READ_TOPICS", "ROS1_EXTRA_TYPES",
+           "ROS2_EXTRA_TYPES", "TOPICS", "write_log"]
 
 FloatArray = NDArray[np.float64]
 
@@ -75,6 +77,10 @@ TOPICS = {
     "ft_wrench": "/ft_sensor/wrench",
 }
 """Stream -> ROS topic."""
+
+COMMAND_THRUST_TOPIC = "/command/motor_thrust"
+"""The topic of normalised thrust commands (``normalized`` of Actuators, 0..1) in a
+command-only log (:mod:`wrenchid.sim.faults`), in place of ``/command/motor_speed``."""
 
 READ_TOPICS = {
     "velocity": "/mocap/twist:twist.linear",
@@ -253,10 +259,23 @@ def _actuator_topics(streams: Mapping[str, Series], m: _Messages) -> list[_Topic
         return Act(header=m.header(st, "base_link", seq), position=empty, velocity=w,
                    normalized=empty)
 
+    def make_normalised(row: FloatArray, st: int, seq: int) -> Any:
+        u = np.ascontiguousarray(row, dtype=np.float64)
+        if m.ros1:
+            return Act(header=m.header(st, "base_link", seq), angles=empty,
+                       angular_velocities=empty, normalized=u)
+        return Act(header=m.header(st, "base_link", seq), position=empty, velocity=empty,
+                   normalized=u)
+
     for name in ("rotor_speed", "actuator_command"):
-        if name in streams:
-            out.append(_Topic(TOPICS[name], m.actuators, streams[name].t_ns,
-                              streams[name].values, make_actuators))
+        if name not in streams:
+            continue
+        s = streams[name]
+        if name == "actuator_command" and s.unit == "1":
+            out.append(_Topic(COMMAND_THRUST_TOPIC, m.actuators, s.t_ns, s.values,
+                              make_normalised))
+        else:
+            out.append(_Topic(TOPICS[name], m.actuators, s.t_ns, s.values, make_actuators))
     if "rotor_current" in streams:
         Cur = m.types["wrenchid_msgs/msg/MotorCurrents"]
 
