@@ -55,6 +55,19 @@ def test_allocation_of_plus_quad_matches_hand_derivation() -> None:
     np.testing.assert_allclose(v.allocation(), expected, rtol=1e-12, atol=1e-20)
 
 
+def test_k_q_from_the_torque_ratio_when_only_the_ratio_is_known() -> None:
+    ratio = 0.02
+    v = vehicle_from_dict(_plus_quad(propulsion={"main": {"k_t": KT, "torque_ratio": ratio}}))
+    np.testing.assert_allclose(v.k_q, np.full(4, ratio * KT), rtol=1e-12)
+    # the yaw row of B: δ_i k_T ratio n_z with n_z = -1 (hand-derived as above)
+    np.testing.assert_allclose(v.allocation()[5], [-ratio * KT, ratio * KT] * 2, rtol=1e-12)
+    given = vehicle_from_dict(_plus_quad(propulsion={"main": {"k_t": KT, "k_q": KQ,
+                                                              "torque_ratio": ratio}}))
+    np.testing.assert_allclose(given.k_q, np.full(4, KQ))      # a given k_q wins
+    with pytest.raises(VehicleError, match="k_q"):
+        _ = vehicle_from_dict(_plus_quad(propulsion={"main": {"k_t": KT}})).k_q
+
+
 def test_hover_speeds_balance_weight() -> None:
     v = vehicle_from_dict(_plus_quad())
     w = v.hover_speeds()
