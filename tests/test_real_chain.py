@@ -23,6 +23,9 @@ import pytest
 import yaml
 from cliutil import run_cli
 
+from wrenchid.identify import IdentifyOptions, identify
+from wrenchid.vehicle import load_vehicle
+
 pytestmark = pytest.mark.shared_data
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -106,9 +109,6 @@ def test_ardupilot_hover_against_its_own_throttle(shared_data: Path) -> None:
     """
     from pymavlink import DFReader
 
-    from wrenchid.identify import IdentifyOptions, identify
-    from wrenchid.vehicle import load_vehicle
-
     r = DFReader.DFReader_binary(str(shared_data / ARDU_HOVER))
     rows = []
     while (m := r.recv_match(type=["CTUN"])) is not None:
@@ -117,7 +117,8 @@ def test_ardupilot_hover_against_its_own_throttle(shared_data: Path) -> None:
     t = a[:, 0] - a[0, 0]
     steady = (t > 30) & (t < 62) & (np.abs(a[:, 3] - 2.85) < 0.2)
     tho = float(a[steady, 1].mean())
-    res = identify([shared_data / ARDU_HOVER], load_vehicle(VEHICLES / "arducopter_cuav_quad_x.yaml"),
+    vehicle = load_vehicle(VEHICLES / "arducopter_cuav_quad_x.yaml")
+    res = identify([shared_data / ARDU_HOVER], vehicle,
                    IdentifyOptions(mode="flight", holdout=0.5)).results[0]
     hover = res.hover[0]  # type: ignore[attr-defined]
     assert hover.autopilot == pytest.approx(float(a[-1, 2]), abs=1e-4)   # ThH's last value

@@ -260,15 +260,10 @@ class Vehicle:
 
     @property
     def k_q(self) -> FloatArray:
-        """(N,) drag-torque coefficients k_Q (N·m/(rad/s)²): the group's ``k_q``, else
-        ``torque_ratio · k_t`` where the group gives only the ratio k_Q/k_T; raises
-        VehicleError when neither is known."""
-        groups = dict(self.propulsion)
-        for name, g in self.propulsion.items():
-            if g.k_q is None and g.torque_ratio is not None and g.k_t is not None:
-                groups[name] = replace(g, k_q=g.torque_ratio * g.k_t)
-        if groups == dict(self.propulsion):
-            return self._per_rotor("k_q")
+        """(N,) drag-torque coefficients k_Q (N·m/(rad/s)²), else ``torque_ratio · k_t`` where
+        a group gives only the ratio k_Q/k_T; raises VehicleError when neither is known."""
+        groups = {k: g if g.k_q is not None or g.torque_ratio is None or g.k_t is None
+                  else replace(g, k_q=g.torque_ratio * g.k_t) for k, g in self.propulsion.items()}
         return replace(self, propulsion=groups)._per_rotor("k_q")
 
     @property
