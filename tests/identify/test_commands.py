@@ -177,6 +177,20 @@ def test_identify_healthy_quad_names_none(rng: np.random.Generator) -> None:
     assert hover.implied == pytest.approx(1.5 * GRAVITY / (4 * 9.0), rel=0.01)
 
 
+def test_a_same_spin_pair_seen_by_the_yaw_balance_alone_is_no_fault(rng: np.random.Generator
+                                                                     ) -> None:
+    # rotors 0 and 1 (diagonal, both spin −1) 12 % weaker: no roll or pitch moment, only yaw,
+    # which tilted motors or another torque ratio would give as well
+    eta_true = np.array([0.88, 0.88, 1.0, 1.0])
+    res = identify_command_flight([_hover(rng, eta_true, tmax=9.0, expo=0.0)],
+                                  _quad(torque_ratio=0.02))
+    eta = np.array([r.eta for r in res.rotors])
+    assert np.allclose(eta, eta_true / eta_true.mean(), atol=0.02)      # still measured
+    assert not any(r.flagged for r in res.rotors)
+    said = [w for w in res.warnings if "yaw balance alone" in w]
+    assert len(said) == 2 and all("not taken for a propulsion fault" in w for w in said)
+
+
 def test_identify_fits_the_curve_when_the_throttle_range_allows(rng: np.random.Generator
                                                                 ) -> None:
     fl = _hover(rng, np.ones(4), tmax=9.0, expo=0.4, swing=0.6)

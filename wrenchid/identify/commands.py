@@ -486,6 +486,46 @@ def _yaw_consistent(rotors: list[RotorEffectiveness], eta: FloatArray, vehicle: 
     return kept, moved
 
 
+def _roll_pitch_consistent(rotors: list[RotorEffectiveness], eta: FloatArray, vehicle: Vehicle
+                           ) -> tuple[list[RotorEffectiveness], list[RotorEffectiveness]]:
+    """Keep the flag of a weak rotor only where the roll and pitch balance shows it too.
+
+    A weak rotor k shifts the roll and pitch moment M = Σ_i (η_i − 1) (r_i × n_i) along its own
+    arm term (η_k − 1)(r_k × n_k), by about 4/3 of it on a quad (the others share the mean);
+    a same-spin pair weaker than the other pair (what tilted motors or a torque ratio off give
+    in the yaw balance) shifts none. A flagged rotor whose M projects on its own arm term with
+    the other sign, or by less than half of it, is moved to the second list (yaw only).
+    """
+    arms = np.cross(vehicle.positions, vehicle.axes)[:, :2]
+    moment = (eta - 1.0) @ arms
+    kept, moved = [], []
+    for r in rotors:
+        own = (eta[r.rotor] - 1.0) * arms[r.rotor]
+        size = float(own @ own)
+        if r.flagged and not (size > 0 and float(moment @ own) >= 0.5 * size):
+            moved.append(r)
+            r = replace(r, flagged=False)
+        kept.append(r)
+    return kept, moved
+
+
+def _doubt_warnings(balance_only: list[RotorEffectiveness], yaw_only: list[RotorEffectiveness],
+                    cog: tuple[float, float]) -> list[str]:
+    """What the flags that one balance alone supports are more likely to be."""
+    out = [f"flight: rotor {r.rotor + 1} (rotors[{r.rotor}]) looks {r.weakness:.1%} weaker than "
+           "the others in the roll and pitch balance, but the yaw balance does not show the "
+           "loss of its drag torque: more likely a CoG offset of about "
+           f"({cog[0] * 1e3:.1f}, {cog[1] * 1e3:.1f}) mm than a propulsion fault"
+           for r in balance_only]
+    out += [f"flight: rotor {r.rotor + 1} (rotors[{r.rotor}]) looks {r.weakness:.1%} weaker than "
+            "the others in the yaw balance alone, which the roll and pitch balance does not "
+            "show: the rotors turning one way need more command than the other pair, as motors "
+            "tilted by a fraction of a degree or a torque_ratio other than the vehicle file's "
+            "would also give; not taken for a propulsion fault"
+            for r in yaw_only]
+    return out
+
+
 def _equivalent_cog(vehicle: Vehicle, eta: FloatArray) -> tuple[float, float]:
     """The CoG offset (x, y) (m) that gives, in level hover, the roll and pitch torque of the
     η pattern: what the flight cannot tell apart from unequal rotors."""
@@ -523,6 +563,7 @@ def _effectiveness(logs: Sequence[_Log], vehicle: Vehicle, expo: Mapping[str, fl
     rotors, eta = _rotors(v.fit)
     cog_x, cog_y = _equivalent_cog(vehicle, eta)
     rotors, balance_only = _yaw_consistent(rotors, eta, vehicle, kappa)
+    rotors, yaw_only = _roll_pitch_consistent(rotors, eta, vehicle)
     flagged = [r for r in rotors if r.flagged]
     for r in flagged:
         warnings.append(
@@ -530,12 +571,7 @@ def _effectiveness(logs: Sequence[_Log], vehicle: Vehicle, expo: Mapping[str, fl
             f"than the others at the same command (η {r.eta:.3f}, 95 % [{r.ci95[0]:.3f}, "
             f"{r.ci95[1]:.3f}]): a likely propulsion fault (chipped or mismatched propeller, "
             "tired motor or ESC)")
-    for r in balance_only:
-        warnings.append(
-            f"flight: rotor {r.rotor + 1} (rotors[{r.rotor}]) looks {r.weakness:.1%} weaker than "
-            "the others in the roll and pitch balance, but the yaw balance does not show the "
-            "loss of its drag torque: more likely a CoG offset of about "
-            f"({cog_x * 1e3:.1f}, {cog_y * 1e3:.1f}) mm than a propulsion fault")
+    warnings += _doubt_warnings(balance_only, yaw_only, (cog_x, cog_y))
     if flagged:
         warnings.append(
             f"flight: the roll and pitch part of this pattern is also what a CoG offset of "
