@@ -89,6 +89,7 @@ from wrenchid.sim.faults import normalised_thrust_commands
 from wrenchid.sim.physics import OUT
 from wrenchid.sim.runner import SimResult
 from wrenchid.sim.sensors import interval_means, noisy_quaternions, sample_ticks
+from wrenchid.vehicle import FtSensor
 
 __all__ = ["COMPACT_DROPPED", "scenario_metadata", "sensor_streams", "truth_table", "write_truth"]
 
@@ -396,14 +397,22 @@ def sensor_streams(result: SimResult) -> dict[str, Series]:
     ft = r.vehicle.ft_sensor
     if sens.ft.enabled and ft is not None:
         m, st = ticks("ft")
-        w = interval_means(r.mount, m, sens.ft.stride(rate, "ft"))
-        if ft.measures == "by_vehicle":
-            w = -w
-        f_s = w[:, :3] @ ft.rotation  # Rᵀ f_b, row-wise
-        m_s = (w[:, 3:] - np.cross(ft.position, w[:, :3])) @ ft.rotation
-        vals = np.hstack([f_s, m_s]) + r.noise["ft"][m] * sens.ft.noise_vector(6) \
-            + sens.ft.bias_vector(6)
-        add("ft_wrench", st, sens.ft.quantise(vals), "ft_sensor")
+        add("ft_wrench", st, _ft_values(r, ft, m), "ft_sensor")
+    return out
+
+
+def _ft_values(r: SimResult, ft: FtSensor, m: NDArray[np.int64]) -> FloatArray:
+    """The F/T sensor's samples at ticks ``m``: the mean mount wrench of each interval in the
+    sensor's own axes about its own origin, with noise and bias, quantised."""
+    sens = r.scenario.sensors
+    w = interval_means(r.mount, m, sens.ft.stride(r.scenario.rate_hz, "ft"))
+    if ft.measures == "by_vehicle":
+        w = -w
+    f_s = w[:, :3] @ ft.rotation  # Rᵀ f_b, row-wise
+    m_s = (w[:, 3:] - np.cross(ft.position, w[:, :3])) @ ft.rotation
+    vals = np.hstack([f_s, m_s]) + r.noise["ft"][m] * sens.ft.noise_vector(6) \
+        + sens.ft.bias_vector(6)
+    out: FloatArray = sens.ft.quantise(vals)
     return out
 
 
