@@ -29,6 +29,18 @@ def test_version_and_help() -> None:
     assert r.returncode == 0 and "inspect" in r.stdout
 
 
+def test_the_help_loads_no_numerical_library() -> None:
+    """``wrenchid -h`` builds the whole application; every command must import the library
+    only when it runs, or the help costs seconds (numpy, scipy, pandas, numba, cvxpy)."""
+    code = ("import sys\nfrom wrenchid.cli.app import app\n"
+            "heavy = {'numpy', 'scipy', 'pandas', 'numba', 'cvxpy', 'pyarrow', 'matplotlib'}\n"
+            "print(sorted(heavy & {m.split('.')[0] for m in sys.modules}))")
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, env=env)
+    assert done.stdout.strip() == "[]"
+
+
 @pytest.mark.parametrize(("args", "needles"), [
     (("replay", "x.mcap", "-o", "out"), ("Missing option '--vehicle'", "wrenchid replay -h")),
     (("simulate", "wall", "-o", "out", "--seed", "abc"), ("'--seed'", "wrenchid simulate -h")),

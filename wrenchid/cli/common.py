@@ -121,7 +121,10 @@ def read_options(
 
 
 def maybe_vehicle(path: Path | None) -> Vehicle | None:
-    """Load a vehicle file when a path is given."""
+    """Load a vehicle file when a path is given (the vehicle module, which needs scipy, is
+    imported only then)."""
+    if path is None:
+        return None
     from wrenchid.vehicle import load_vehicle
 
-    return load_vehicle(path) if path is not None else None
+    return load_vehicle(path)

@@ -14,7 +14,6 @@ import typer
 
 from wrenchid.cli.common import FrameOpt, StrictOpt, TopicOpt, VehicleOpt, warn
 from wrenchid.errors import ConfigError
-from wrenchid.vehicle import load_vehicle
 
 if TYPE_CHECKING:
     from wrenchid.identify.api import IdentifyOptions
@@ -177,6 +176,7 @@ def register(app: typer.Typer) -> None:
         """Identify k_T/C_T, k_Q/C_Q, K_q0/K_q1, I_r, inertia and CoG with error bars."""
         from wrenchid.cli import flag_text
         from wrenchid.identify.api import IdentifyOptions, identify
+        from wrenchid.vehicle import load_vehicle
 
         veh = load_vehicle(vehicle)
         _check_outputs(output, report_data, [vehicle, *logs])
