@@ -14,6 +14,8 @@ by the harness.
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import gc
 import io
 import json
 import os
@@ -34,6 +36,11 @@ def _alarm(signum: int, frame: FrameType | None) -> None:
 
 
 def _reset_peak() -> None:
+    """Give freed memory back (so the last run's does not count) and reset the high-water
+    mark of the resident memory."""
+    gc.collect()
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
     with contextlib.suppress(OSError), open("/proc/self/clear_refs", "w") as fh:
         fh.write("5")
 
