@@ -9,10 +9,25 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
+import wrenchid.yamlfile as yf
 from wrenchid.errors import ConfigError, VehicleError
 from wrenchid.vehicle import load_vehicle
 from wrenchid.yamlfile import MAX_ALIASES, MAX_DEPTH, read_yaml
+
+DATASETS = Path(__file__).resolve().parents[1] / "datasets"
+
+
+@pytest.fixture(params=["libyaml", "python"], autouse=True)
+def parser(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test with libyaml's parser (PyYAML's wheels have it) and with the pure-Python one
+    (the fallback)."""
+    if request.param == "python":
+        monkeypatch.setattr(yf, "_CParser", None)
+    else:
+        assert yf._CParser is not None, "PyYAML without libyaml"
+    return str(request.param)
 
 
 def _bomb(levels: int, width: int = 9) -> str:
@@ -64,8 +79,6 @@ def test_a_huge_integer(tmp_path: Path) -> None:
 
 def test_a_file_too_large_is_refused_before_it_is_read(tmp_path: Path,
                                                         monkeypatch: pytest.MonkeyPatch) -> None:
-    import wrenchid.yamlfile as yf
-
     monkeypatch.setattr(yf, "MAX_BYTES", 1000)
     with pytest.raises(ConfigError, match="2000 bytes, more than the 1000"):
         _read(tmp_path, "#" * 1999 + "\n")
@@ -108,3 +121,43 @@ def test_a_million_rotors_is_refused_at_once(tmp_path: Path) -> None:
     some = "[" + ", ".join(["{position: [0.1, 0, 0], spin: 1}"] * 65) + "]"
     with pytest.raises(VehicleError, match="rotors: expected at most 64 rotors, got 65"):
         load_vehicle(_vehicle(tmp_path, rotors=some))
+
+
+def test_a_million_short_rotors_within_the_byte_limit_stop_at_the_node_limit(
+        tmp_path: Path, parser: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """14 MB of ``- {spin: 1}``: under the byte limit, three million nodes. The pure-Python
+    parser composes about 70 kB/s (minutes for this file; it is tried with a node limit of
+    1000); libyaml counts the nodes on its event stream and stops at the limit."""
+    n = 1_000_000
+    if parser == "python":
+        monkeypatch.setattr(yf, "MAX_NODES", 1000)
+    text = (DATASETS / "vehicles" / "hummingbird.yaml").read_text().replace(
+        "rotors:\n", "rotors:\n" + "  - {spin: 1}\n" * n)
+    p = tmp_path / "v.yaml"
+    p.write_text(text)
+    assert p.stat().st_size < yf.MAX_BYTES
+    t0 = time.process_time()
+    with pytest.raises(VehicleError, match=f"v\\.yaml: line \\d+: refused: more than "
+                                           f"{yf.MAX_NODES} nodes"):
+        load_vehicle(p)
+    assert time.process_time() - t0 < 10.0  # measured 1.3 s
+
+
+def test_both_parsers_read_the_bundled_files_as_pyyaml_does(monkeypatch: pytest.MonkeyPatch,
+                                                            parser: str) -> None:
+    """PyYAML's safe loader is the reference for ordinary files (no duplicate keys, floats
+    with a decimal point); the float ``1e5`` without one is a number here, text there."""
+    files = sorted(DATASETS.glob("*/*.yaml"))
+    assert len(files) >= 5
+    for f in files:
+        assert read_yaml(f, ConfigError, "a file") == yaml.safe_load(f.read_text()), f
+
+
+def test_numbers_in_exponent_form_without_a_point_are_floats(tmp_path: Path) -> None:
+    assert _read(tmp_path, "a: 1e5\nb: 55e-2\nc: 1.5\nd: 7\ne: x1e5\n") == {
+        "a": 1e5, "b": 0.55, "c": 1.5, "d": 7, "e": "x1e5"}
+
+
+def test_a_key_given_twice_is_an_error(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="line 2: not valid YAML \\(key 'a' appears twice\\)"):
+        _read(tmp_path, "a: 1\na: 2\n")

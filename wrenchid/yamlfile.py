@@ -5,6 +5,9 @@ Files come from strangers (forum uploads, fleet uploads), so the parser has limi
 hand-written file comes near: :data:`MAX_BYTES` of text, :data:`MAX_DEPTH` levels of nesting,
 :data:`MAX_ALIASES` aliases (``*name``: an alias bomb expands a few lines into billions of
 nodes), :data:`MAX_NODES` nodes in all, and integers of at most :data:`MAX_INT_DIGITS` digits.
+The file is parsed by libyaml (part of PyYAML's wheels), which counts the nodes, aliases and
+depth on its event stream before any tree is built: a file at the byte limit is refused or read
+in seconds (PyYAML's pure-Python parser, the fallback, reads about 70 kB/s).
 A file over a limit is one error naming the file, the line and the limit; the limits can be
 raised through the environment variables of the same names with a ``WRENCHID_YAML_`` prefix
 (``WRENCHID_YAML_MAX_BYTES=...``).
@@ -52,13 +55,51 @@ class _LimitError(yaml.YAMLError):
         self.problem_mark = mark
 
 
-class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader, stricter and friendlier for hand-written files: a key given twice
-    in one mapping is an error (PyYAML keeps the last silently), and numbers in exponent form
-    without a decimal point (``55e-2``, ``1e5``, YAML 1.2 floats) are numbers, not text."""
+class _Constructor(yaml.constructor.SafeConstructor):
+    """PyYAML's safe constructor, stricter for hand-written files: a key given twice in one
+    mapping is an error (PyYAML keeps the last silently), and integers have at most
+    :data:`MAX_INT_DIGITS` digits."""
+
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+        digits = sum(c.isdigit() for c in str(node.value))
+        if digits > MAX_INT_DIGITS:
+            raise _LimitError(f"an integer of {digits} digits (at most {MAX_INT_DIGITS})",
+                              node.start_mark)
+        value: int = super().construct_yaml_int(node)
+        return value
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                duplicate = key in seen
+            except TypeError:  # an unhashable key: PyYAML's own error follows
+                continue
+            if duplicate:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} appears twice", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+class _Resolver(yaml.resolver.Resolver):
+    """YAML 1.1 tags, and numbers in exponent form without a decimal point (``55e-2``,
+    ``1e5``, YAML 1.2 floats) as numbers, not text."""
+
+
+class _Loader(yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser,
+              yaml.composer.Composer, _Constructor, _Resolver):
+    """The pure-Python loader (when PyYAML was built without libyaml): the limits are counted
+    as the nodes are composed."""
 
     def __init__(self, stream: str) -> None:
-        super().__init__(stream)
+        yaml.reader.Reader.__init__(self, stream)
+        yaml.scanner.Scanner.__init__(self)
+        yaml.parser.Parser.__init__(self)
+        yaml.composer.Composer.__init__(self)
+        _Constructor.__init__(self)
+        _Resolver.__init__(self)
         self._depth = 0
         self._aliases = 0
         self._nodes = 0
@@ -84,37 +125,90 @@ class _Loader(yaml.SafeLoader):
     def _mark(self) -> Any:
         return self.peek_event().start_mark  # type: ignore[no-untyped-call]
 
-    def compose_document(self) -> Any:
-        node = super().compose_document()
-        if node is None:
-            return node
-        expanded = _expanded_size(node, {})
-        if expanded > MAX_NODES:
-            raise _LimitError(f"aliases expand it to {expanded} nodes, more than {MAX_NODES} "
-                              "(an alias bomb?)", node.start_mark)
-        return node
 
-    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
-        digits = sum(c.isdigit() for c in str(node.value))
-        if digits > MAX_INT_DIGITS:
-            raise _LimitError(f"an integer of {digits} digits (at most {MAX_INT_DIGITS})",
-                              node.start_mark)
-        value: int = super().construct_yaml_int(node)
-        return value
+_CParser: Any
+try:  # libyaml, in PyYAML's wheels
+    from yaml._yaml import CParser as _CParser
+except ImportError:  # pragma: no cover - a PyYAML built without it
+    _CParser = None
 
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-        seen: set[Any] = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            try:
-                duplicate = key in seen
-            except TypeError:  # an unhashable key: PyYAML's own error follows
+
+def _check_events(text: str) -> None:
+    """The limits on aliases, nodes and depth, counted on libyaml's event stream (no tree is
+    built, no recursion), before the document is composed."""
+    parser = _CParser(text)
+    depth = aliases = nodes = 0
+    try:
+        while True:
+            event = parser.get_event()
+            if isinstance(event, yaml.StreamEndEvent):
+                return
+            if isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+                depth -= 1
                 continue
-            if duplicate:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"key {key!r} appears twice", key_node.start_mark)
-            seen.add(key)
-        return super().construct_mapping(node, deep=deep)
+            if not isinstance(event, yaml.NodeEvent):
+                continue
+            nodes += 1
+            if nodes > MAX_NODES:
+                raise _LimitError(f"more than {MAX_NODES} nodes", event.start_mark)
+            if isinstance(event, yaml.AliasEvent):
+                aliases += 1
+                if aliases > MAX_ALIASES:
+                    raise _LimitError(f"more than {MAX_ALIASES} aliases (an alias bomb?)",
+                                      event.start_mark)
+            elif isinstance(event, yaml.CollectionStartEvent):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise _LimitError(f"nested more than {MAX_DEPTH} levels deep",
+                                      event.start_mark)
+    except yaml.MarkedYAMLError as err:  # libyaml's own limit, met while scanning ahead
+        if "maximum nesting depth" not in str(err.problem):
+            raise
+        raise _LimitError(f"nested more than {MAX_DEPTH} levels deep",
+                          err.problem_mark) from None
+    finally:
+        parser.dispose()
+
+
+def _check_expanded(node: Any) -> None:
+    if node is None:
+        return
+    expanded = _expanded_size(node, {})
+    if expanded > MAX_NODES:
+        raise _LimitError(f"aliases expand it to {expanded} nodes, more than {MAX_NODES} "
+                          "(an alias bomb?)", node.start_mark)
+
+
+if _CParser is not None:
+    class _CLoader(_CParser, _Constructor, _Resolver):  # type: ignore[misc]
+        """libyaml's parser and composer with the constructor and resolver above."""
+
+        def __init__(self, stream: str) -> None:
+            _CParser.__init__(self, stream)
+            _Constructor.__init__(self)
+            _Resolver.__init__(self)
+
+
+def _load(text: str) -> Any:
+    """The document of ``text`` within the limits: parsed by libyaml when PyYAML has it (a
+    hundred times faster than the pure-Python parser: a file at :data:`MAX_BYTES` takes
+    seconds, not minutes), else by :class:`_Loader`."""
+    if _CParser is None:
+        loader: Any = _Loader(text)
+        try:
+            node = loader.get_single_node()
+            _check_expanded(node)
+            return None if node is None else loader.construct_document(node)
+        finally:
+            loader.dispose()
+    _check_events(text)
+    fast = _CLoader(text)
+    try:
+        node = fast.get_single_node()
+        _check_expanded(node)
+        return None if node is None else fast.construct_document(node)
+    finally:
+        fast.dispose()
 
 
 def _expanded_size(node: Any, memo: dict[int, int]) -> int:
@@ -134,8 +228,9 @@ def _expanded_size(node: Any, memo: dict[int, int]) -> int:
     return total
 
 
-_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
-_Loader.add_implicit_resolver(
+_Constructor.add_constructor("tag:yaml.org,2002:int",  # type: ignore[type-var]
+                             _Constructor.construct_yaml_int)
+_Resolver.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
     list("-+0123456789."),
@@ -168,7 +263,7 @@ def read_yaml(path: Path, error: type[WrenchidError], what: str, label: str = ""
     except (OSError, UnicodeDecodeError) as err:
         raise error(f"{where}: cannot read {what} ({err})") from None
     try:
-        return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass
+        return _load(text)
     except RecursionError:
         raise error(f"{path}: YAML: nested too deeply to read") from None
     except yaml.YAMLError as err:

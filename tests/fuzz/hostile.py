@@ -29,6 +29,8 @@ from bombs import (
     mcap_schema,
     zstd_zeros,
 )
+from mcap.reader import make_reader
+from mcap.writer import Writer as McapWriter
 from rosbags.rosbag2 import Writer as Bag2Writer
 from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
 from seeds import (
@@ -326,6 +328,35 @@ def _ulog_bitflip(command: str) -> Callable[[Path], tuple[list[str], str]]:
     return build
 
 
+def _imu_stamp_ahead(folder: Path) -> tuple[list[str], str]:
+    """The bundled takeoff-landing flight with one IMU header stamp (the middle message's)
+    moved 10^5 s ahead: a grid laid across it would hold 10^8 samples."""
+    p = folder / "ahead.mcap"
+    src = DATASETS / "takeoff_landing"
+    with (src / "log.mcap").open("rb") as fin, p.open("wb") as fout:
+        reader = make_reader(fin)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        middle = summary.statistics.channel_message_counts[1] // 2
+        w = McapWriter(fout)
+        w.start()
+        for sc in summary.schemas.values():
+            w.register_schema(sc.name, sc.encoding, sc.data)
+        for ch in summary.channels.values():
+            w.register_channel(ch.topic, ch.message_encoding, ch.schema_id, ch.metadata)
+        k = 0
+        for _, ch, m in reader.iter_messages(log_time_order=False):
+            data = bytearray(m.data)
+            if ch.topic == "/imu":
+                if k == middle:  # CDR: 4 bytes of encapsulation, then header.stamp.sec
+                    _put(data, 4, 4, int.from_bytes(data[4:8], "little") + 100_000)
+                k += 1
+            w.add_message(ch.id, m.log_time, bytes(data), m.publish_time, m.sequence)
+        w.finish()
+    return ["replay", str(p), "--vehicle", str(src / "vehicle.yaml"), "-o",
+            str(folder / "out")], "ahead.mcap"
+
+
 def _deep_result(name: str, text: str) -> Callable[[Path], tuple[list[str], str]]:
     """A result folder whose ``name`` (run.json, iss.json) holds ``text``: for run.json the
     other files of a replay, for iss.json that file alone."""
@@ -391,15 +422,21 @@ CASES: list[Case] = [
     Case("csv-t-ns-above-int64", _csv_huge_stamp),
     Case("parquet-timestamp-s-year-9999", _parquet_year_9999),
     Case("parquet-uint64-t-ns", _parquet_uint64),
+    Case("mcap-imu-stamp-10^5-s-ahead", _imu_stamp_ahead),
     Case("ulog-timestamp-bit-flip-inspect", _ulog_bitflip("inspect"), needs_shared=True),
     Case("ulog-timestamp-bit-flip-replay", _ulog_bitflip("replay"), needs_shared=True),
     Case("run-json-100k-deep", _deep_result("run.json", _DEEP)),
     Case("iss-json-100k-deep", _deep_result("iss.json", _DEEP)),
     Case("yaml-billion-laughs", _yaml(_LAUGHS, "replay")),
-    Case("yaml-deep-nesting", _yaml("a: " + "[" * 5000 + "]" * 5000 + "\n", "iss")),
+    Case("yaml-billion-laughs-gains", _yaml(_LAUGHS, "iss")),
+    Case("yaml-10k-deep-nesting", _yaml("a: " + "[" * 10_000 + "]" * 10_000 + "\n", "iss")),
     Case("yaml-5000-digit-int", _yaml("mass: " + "9" * 5000 + "\n", "replay")),
     Case("yaml-mass-1e12", _yaml(VEHICLE.read_text().replace("mass: 0.55", "mass: 1.0e12"),
                                  "replay")),
+    Case("yaml-mass-1e308", _yaml(VEHICLE.read_text().replace("mass: 0.55", "mass: 1.0e308"),
+                                  "replay")),
+    Case("yaml-10^6-rotors", _yaml(VEHICLE.read_text().replace(
+        "rotors:\n", "rotors:\n" + "  - {spin: 1}\n" * 1_000_000), "replay")),
     Case("yaml-65-rotors", _yaml(VEHICLE.read_text().replace(
         "rotors:\n", "rotors:\n" + "  - {position: [0.1, 0.0, 0.0], axis: [0, 0, -1], spin: 1, "
         "diameter: 0.2, group: main}\n" * 61), "replay")),

@@ -24,7 +24,7 @@ from wrenchid import fileio
 
 DS = ROOT / "datasets"
 FLIGHT = DS / "takeoff_landing"
-REPLAY_OUTPUTS = ["estimate.parquet", "events.csv", "run.json"]
+REPLAY_OUTPUTS = ["estimate.parquet", "events.csv", "results.mcap", "run.json"]
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +82,7 @@ def _replay_argv(out: Path) -> list[str]:
             "-o", str(out)]
 
 
-@pytest.mark.parametrize("at", [1, 2, 3])
+@pytest.mark.parametrize("at", [1, 2, 3, 4])
 def test_ctrl_c_while_replay_writes_leaves_no_temporary_file(
         at: int, cli: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     reserve = fileio.Transaction._reserve
@@ -120,7 +120,7 @@ def test_ctrl_c_during_the_renames_waits_for_the_last(cli: Any,
     out = tmp_path / "out"
     r = cli(*_replay_argv(out))
     assert sent and r.returncode == 130 and r.stderr == "wrenchid: interrupted\n", r.stderr
-    assert sorted(p.name for p in out.iterdir()) == REPLAY_OUTPUTS  # all three, no temporary
+    assert sorted(p.name for p in out.iterdir()) == REPLAY_OUTPUTS  # all four, no temporary
 
 
 def test_sigterm_while_writing_leaves_no_temporary_file(cli: Any,
