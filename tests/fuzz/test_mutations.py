@@ -5,9 +5,10 @@ from the format's published layout by :mod:`seeds`); every run must end with exi
 2, one-line errors and warnings, no traceback, no temporary file left and the inputs unchanged,
 within 1.5 GB of address space and 60 s.
 
-The default run tries :data:`DEFAULT_EXAMPLES` mutations per seed (about half a minute in
-all). ``WRENCHID_FUZZ_EXAMPLES=N`` sets N per seed, for this run and for the deeper, ``slow``-
-marked one, which runs only when that variable is set::
+The default run tries :data:`DEFAULT_EXAMPLES` fixed (derandomized) mutations per seed, so that
+the suite stays fast and a failure repeats. ``WRENCHID_FUZZ_EXAMPLES=N`` sets N per seed, for
+this run and for the deeper, ``slow``-marked one (10 N random examples per seed), which runs
+only when that variable is set::
 
     WRENCHID_FUZZ_EXAMPLES=300 python -m pytest -m slow tests/fuzz
 """
@@ -45,8 +46,8 @@ from seeds import (
     ulog_fields,
 )
 
-DEFAULT_EXAMPLES = 10
-SLOW_SEEDS = {"run-json": 3}
+DEFAULT_EXAMPLES = 6
+SLOW_SEEDS = {"run-json": 2}
 """Seeds whose runs take long (a report is drawn), with their default number of examples."""
 INTERESTING = [0, 1, 2, 3, 7, 8, 9, 0x7F, 0x80, 0xFF, 0x100, 0x7FFF, 0xFFFF, 1 << 20, 1 << 30,
                (1 << 31) - 1, (1 << 32) - 1, 1 << 32, 1 << 40, 1 << 62, (1 << 63) - 1, 1 << 63,

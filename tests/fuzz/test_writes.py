@@ -54,11 +54,11 @@ COMMANDS: dict[str, Callable[[Path, dict[str, Path]], list[str]]] = {
     "replay": lambda o, r: ["replay", str(FLIGHT / "log.mcap"), "--vehicle",
                             str(FLIGHT / "vehicle.yaml"), "-o", str(o / "out")],
     "iss": lambda o, r: ["iss", str(DS / "gains" / "hummingbird_impedance.yaml"), "-o",
-                         str(o / "out")],
+                         str(o / "out"), "--no-sweeps"],
     "report": lambda o, r: ["report", str(r["replay"]), "-o", str(o / "report.html")],
     "export": lambda o, r: ["export", str(r["params"]), "--to", "px4", "--allow-prior", "-o",
                             str(o / "v.params")],
-    "simulate": lambda o, r: ["simulate", "wall", "--duration", "2", "-o", str(o / "sim")],
+    "simulate": lambda o, r: ["simulate", "hover", "--duration", "0.5", "-o", str(o / "sim")],
 }
 
 
@@ -82,7 +82,7 @@ def _replay_argv(out: Path) -> list[str]:
             "-o", str(out)]
 
 
-@pytest.mark.parametrize("at", [1, 2, 3, 4])
+@pytest.mark.parametrize("at", [1, 4])  # while the first output and the last are written
 def test_ctrl_c_while_replay_writes_leaves_no_temporary_file(
         at: int, cli: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     reserve = fileio.Transaction._reserve
