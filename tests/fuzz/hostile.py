@@ -328,9 +328,16 @@ def _ulog_bitflip(command: str) -> Callable[[Path], tuple[list[str], str]]:
     return build
 
 
-def _imu_stamp_ahead(folder: Path) -> tuple[list[str], str]:
+def _imu_stamp_ahead(log_time: bool) -> Callable[[Path], tuple[list[str], str]]:
     """The bundled takeoff-landing flight with one IMU header stamp (the middle message's)
-    moved 10^5 s ahead: a grid laid across it would hold 10^8 samples."""
+    moved 10^5 s ahead, and with it the message's log time when ``log_time``: a grid laid
+    across it would hold 10^8 samples."""
+    def build(folder: Path) -> tuple[list[str], str]:
+        return _imu_ahead(folder, log_time)
+    return build
+
+
+def _imu_ahead(folder: Path, log_time: bool) -> tuple[list[str], str]:
     p = folder / "ahead.mcap"
     src = DATASETS / "takeoff_landing"
     with (src / "log.mcap").open("rb") as fin, p.open("wb") as fout:
@@ -346,12 +353,14 @@ def _imu_stamp_ahead(folder: Path) -> tuple[list[str], str]:
             w.register_channel(ch.topic, ch.message_encoding, ch.schema_id, ch.metadata)
         k = 0
         for _, ch, m in reader.iter_messages(log_time_order=False):
-            data = bytearray(m.data)
+            data, t = bytearray(m.data), m.log_time
             if ch.topic == "/imu":
                 if k == middle:  # CDR: 4 bytes of encapsulation, then header.stamp.sec
                     _put(data, 4, 4, int.from_bytes(data[4:8], "little") + 100_000)
+                    t += 100_000 * 10**9 if log_time else 0
                 k += 1
-            w.add_message(ch.id, m.log_time, bytes(data), m.publish_time, m.sequence)
+            w.add_message(ch.id, t, bytes(data), t if log_time else m.publish_time,
+                          m.sequence)
         w.finish()
     return ["replay", str(p), "--vehicle", str(src / "vehicle.yaml"), "-o",
             str(folder / "out")], "ahead.mcap"
@@ -422,7 +431,8 @@ CASES: list[Case] = [
     Case("csv-t-ns-above-int64", _csv_huge_stamp),
     Case("parquet-timestamp-s-year-9999", _parquet_year_9999),
     Case("parquet-uint64-t-ns", _parquet_uint64),
-    Case("mcap-imu-stamp-10^5-s-ahead", _imu_stamp_ahead),
+    Case("mcap-imu-stamp-10^5-s-ahead", _imu_stamp_ahead(False)),
+    Case("mcap-imu-stamp-and-log-time-10^5-s-ahead", _imu_stamp_ahead(True)),
     Case("ulog-timestamp-bit-flip-inspect", _ulog_bitflip("inspect"), needs_shared=True),
     Case("ulog-timestamp-bit-flip-replay", _ulog_bitflip("replay"), needs_shared=True),
     Case("run-json-100k-deep", _deep_result("run.json", _DEEP)),
