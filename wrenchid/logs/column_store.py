@@ -46,13 +46,21 @@ class ColumnStore:
             self.budget.charge(rows * row - old, "the decoded messages")
         return np.empty((rows, *shape), dtype=dtype)
 
+    def _affordable(self, rows: int) -> int:
+        """``rows``, or fewer when the budget holds no more (growth never fails a read that
+        fits)."""
+        if self.budget is None or self.arr is None:
+            return rows
+        row = max(1, self.arr.nbytes // max(1, self.arr.shape[0]))
+        return min(rows, (self.budget.available + self.arr.nbytes) // row)
+
     def _room(self, m: int, shape: tuple[int, ...], dtype: Any) -> NDArray[Any]:
         if self.arr is None:
             row = max(1, int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize)
             hint = min(max(self.expect, 0), PREALLOCATE // row)
             self.arr = self._alloc(max(hint, m), shape, dtype)
         elif self.n + m > self.arr.shape[0]:
-            rows = max(self.n + m, int(self.arr.shape[0] * 1.5))
+            rows = max(self.n + m, self._affordable(int(self.arr.shape[0] * 1.5)))
             grown = self._alloc(rows, self.arr.shape[1:], self.arr.dtype)
             grown[:self.n] = self.arr[:self.n]
             self.arr = grown
