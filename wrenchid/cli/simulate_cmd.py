@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from wrenchid.cli.common import parse_numbers
+from wrenchid.cli.common import echo, parse_numbers
 from wrenchid.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -202,7 +202,7 @@ def simulate_command(
     elapsed = time.perf_counter() - t0
     compact = truth == "compact"
     paths = write_outputs(result, output, fmt, single_precision=compact, compact_truth=compact)
-    typer.echo("\n".join(_summary(sc, summarise(result), elapsed, seed, start_ns, paths)))
+    echo("\n".join(_summary(sc, summarise(result), elapsed, seed, start_ns, paths)))
 
 
 def _factors(text: str) -> list[float]:

@@ -15,6 +15,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from wrenchid.errors import LogError
+from wrenchid.limits import Limits, format_size
 from wrenchid.logs.tabular import read_table
 from wrenchid.logs.tabular.table import Table
 from wrenchid.logs.tabular.units import split_unit
@@ -56,6 +57,7 @@ def read_parquet_table(path: Path) -> Table:
     if size == 0:
         raise LogError(f"{path}: the file is empty")
     try:
+        _check_metadata(path, pq.ParquetFile(path).metadata, Limits.current())
         tab = pq.read_table(path)
     except (pa.ArrowInvalid, pa.ArrowIOError, OSError) as err:
         msg = str(err).splitlines()[0] if str(err) else type(err).__name__
@@ -68,18 +70,37 @@ def read_parquet_table(path: Path) -> Table:
         col = tab.column(name)
         typ = col.type
         base = split_unit(name)[0].lower()
-        if base in _TIME_BASES:
-            raw_time[name] = _time_values(path, name, col)
-            continue
-        if pa.types.is_boolean(typ) or pa.types.is_integer(typ) or pa.types.is_floating(typ) \
-                or pa.types.is_decimal(typ):
-            arr = col.cast(pa.float64()).to_numpy(zero_copy_only=False)
-            numeric[name] = np.asarray(arr, dtype=np.float64)
-        else:
-            text[name] = len(col) - col.null_count
+        try:
+            if base in _TIME_BASES:
+                raw_time[name] = _time_values(path, name, col)
+            elif pa.types.is_boolean(typ) or pa.types.is_integer(typ) \
+                    or pa.types.is_floating(typ) or pa.types.is_decimal(typ):
+                arr = col.cast(pa.float64(), safe=False).to_numpy(zero_copy_only=False)
+                numeric[name] = np.asarray(arr, dtype=np.float64)
+            else:
+                text[name] = len(col) - col.null_count
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as err:
+            msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise LogError(f"{path}: column {name!r}: cannot read its {typ} values ({msg})") \
+                from None
     notes = {"parquet_rows": tab.num_rows, "parquet_columns": len(headers)}
     return Table(path=path, headers=headers, numeric=numeric, raw_time=raw_time, text=text,
                  n_rows=tab.num_rows, container="parquet", notes=notes)
+
+
+def _check_metadata(path: Path, meta: Any, limits: Limits) -> None:
+    """Refuse a file whose footer claims more columns, or decoded columns larger, than the
+    limits allow (a few bytes of run-length encoding can claim billions of rows)."""
+    if meta.num_columns > limits.max_columns:
+        raise LogError(f"{path}: {meta.num_columns} columns, more than the "
+                       f"{limits.max_columns} a table may have")
+    size = max(1, path.stat().st_size)
+    decoded = sum(max(meta.row_group(i).total_byte_size, 0) for i in range(meta.num_row_groups))
+    need = max(decoded, meta.num_rows * meta.num_columns * 8)
+    if need > limits.budget or need > max(limits.ratio_floor, limits.ratio * size):
+        raise LogError(f"{path}: its footer claims {meta.num_rows} rows of {meta.num_columns} "
+                       f"columns ({format_size(need)} decoded), "
+                       f"{limits.cap_reason(size)}")
 
 
 def _name_factor(name: str) -> int:
@@ -94,17 +115,26 @@ def _name_factor(name: str) -> int:
 def _time_values(path: Path, name: str, col: pa.ChunkedArray) -> np.ndarray[Any, Any]:
     typ = col.type
     if pa.types.is_timestamp(typ) or pa.types.is_duration(typ):
-        target = pa.timestamp("ns") if pa.types.is_timestamp(typ) else pa.duration("ns")
-        ns = np.asarray(col.cast(target).cast(pa.int64()).to_numpy(zero_copy_only=False),
-                        dtype=np.int64)
+        raw = np.asarray(col.cast(pa.int64()).to_numpy(zero_copy_only=False))
+        per = {"s": 1_000_000_000, "ms": 1_000_000, "us": 1_000, "ns": 1}[typ.unit]
+        finite = raw[np.isfinite(raw)] if raw.dtype.kind == "f" else raw
+        if finite.size and float(np.abs(finite).max()) * per >= 2.0**63:
+            raise LogError(f"{path}: column {name!r}: {typ} values up to "
+                           f"{int(np.abs(finite).max())} {typ.unit} do not fit 64-bit "
+                           "nanoseconds (past the year 2262)")
+        ns = np.asarray(raw, dtype=np.int64) * per if raw.dtype.kind != "f" else raw * per
         factor = _name_factor(name)
         return ns if factor == 1 else ns / factor
     if pa.types.is_integer(typ):
         if col.null_count:
-            return np.asarray(col.cast(pa.float64()).to_numpy(zero_copy_only=False))
-        return np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.int64)
+            return np.asarray(col.cast(pa.float64(), safe=False).to_numpy(zero_copy_only=False))
+        values = np.asarray(col.to_numpy(zero_copy_only=False))
+        if values.dtype.kind == "u" and values.size and int(values.max()) >= 1 << 63:
+            raise LogError(f"{path}: column {name!r}: {typ} values up to {int(values.max())} "
+                           "do not fit a signed 64-bit time")
+        return values.astype(np.int64)
     if pa.types.is_floating(typ) or pa.types.is_decimal(typ):
-        return np.asarray(col.cast(pa.float64()).to_numpy(zero_copy_only=False))
+        return np.asarray(col.cast(pa.float64(), safe=False).to_numpy(zero_copy_only=False))
     if pa.types.is_string(typ) or pa.types.is_large_string(typ):
         vals = col.to_pylist()
         return np.array(["" if v is None else v for v in vals], dtype=object)

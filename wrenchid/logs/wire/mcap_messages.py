@@ -17,6 +17,7 @@ from typing import BinaryIO
 import numpy as np
 from numpy.typing import NDArray
 
+from wrenchid.limits import Limits
 from wrenchid.logs.wire.cdr import byte_view
 from wrenchid.logs.wire.mcap_chunks import MessageIndex, Part
 from wrenchid.logs.wire.mcap_records import (
@@ -40,8 +41,8 @@ from wrenchid.logs.wire.mcap_records import (
 )
 from wrenchid.logs.wire.sink import MessageSink
 
-__all__ = ["DataRecord", "Located", "Truncation", "data_records", "locate", "locate_parts",
-           "scan_chunk"]
+__all__ = ["DataRecord", "Located", "Oversize", "Truncation", "data_records", "locate",
+           "locate_parts", "scan_chunk"]
 
 MESSAGE_HEAD = np.dtype([("op", "u1"), ("length", "<i8"), ("channel", "<u2"),
                          ("sequence", "<u4"), ("log_time", "<i8")])
@@ -73,14 +74,14 @@ def locate(data: bytes, index: MessageIndex, sinks: Sinks) -> list[Located]:
         if sink is None:
             continue
         off = arr[:, 1].view(np.int64)
-        if off.size and (off.min() < 0 or off.max() + 31 > n):
+        if off.size and (off.min() < 0 or off.max() > n - 31):
             raise Corrupt(f"the message index of channel {cid} points outside the chunk")
         # one gather of opaque 23-byte elements (fast), then read as opcode, length,
         # channel, sequence, log time; the fields are copied out aligned
         head = heads[off].view(MESSAGE_HEAD)
         length = head["length"].astype(np.int64)
         ok = (head["op"] == OP_MESSAGE) & (head["channel"] == cid) & (length >= 22) \
-            & (off + 9 + length <= n)
+            & (length <= n - 9 - off)  # (no sum that could overflow)
         if not ok.all():
             raise Corrupt(f"the message index of channel {cid} does not match the records")
         out.append((sink, off + 31, length - 22, head["log_time"].astype(np.int64)))
@@ -111,13 +112,13 @@ def locate_parts(buf: bytearray, parts: Sequence[Part], sinks: Sinks) -> list[Lo
         counts = [o.shape[0] for o in offs]
         start = np.repeat(np.array([p.start for _, p in items], dtype=np.int64), counts)
         limit = np.repeat(np.array([p.size for _, p in items], dtype=np.int64), counts)
-        if local.size and (local.min() < 0 or bool((local + 31 > limit).any())):
+        if local.size and (local.min() < 0 or bool((local > limit - 31).any())):
             raise Corrupt(f"the message index of channel {cid} points outside a chunk")
         off = local + start
         head = heads[off].view(MESSAGE_HEAD)
         length = head["length"].astype(np.int64)
         ok = (head["op"] == OP_MESSAGE) & (head["channel"] == cid) & (length >= 22) \
-            & (local + 9 + length <= limit)
+            & (length <= limit - 9 - local)
         if not ok.all():
             raise Corrupt(f"the message index of channel {cid} does not match the records")
         out.append((found[cid], off + 31, length - 22, head["log_time"].astype(np.int64)))
@@ -172,6 +173,16 @@ class DataRecord:
 
 
 @dataclass(frozen=True)
+class Oversize:
+    """A record at ``pos`` of opcode ``op`` whose ``length`` is more than the memory budget:
+    skipped, not read."""
+
+    pos: int
+    op: int
+    length: int
+
+
+@dataclass(frozen=True)
 class Truncation:
     """Where the file ends early: at ``pos``, inside a record of opcode ``op`` (None: between
     records, before the summary and footer)."""
@@ -180,13 +191,15 @@ class Truncation:
     op: int | None
 
 
-def data_records(fh: BinaryIO, size: int) -> Iterator[DataRecord | Truncation]:
+def data_records(fh: BinaryIO, size: int) -> Iterator[DataRecord | Truncation | Oversize]:
     """The records of the data section in file order, up to the Data End or Footer record.
 
     A Chunk comes with the Message Index records that follow it, parsed (those are not given
-    on their own). A file that ends early gives a :class:`Truncation`, then the chunk before it.
-    Each record is read from ``fh`` after the one before has been consumed.
+    on their own). A file that ends early gives a :class:`Truncation`, then the chunk before it;
+    a record larger than the memory budget gives an :class:`Oversize` and is skipped. Each
+    record is read from ``fh`` after the one before has been consumed.
     """
+    budget = Limits.current().budget
     pos = len(MAGIC)
     pending: tuple[int, bytes] | None = None
     pending_index: list[bytes] = []
@@ -218,6 +231,11 @@ def data_records(fh: BinaryIO, size: int) -> Iterator[DataRecord | Truncation]:
             break
         if op != OP_MESSAGE_INDEX and (chunk := flush()) is not None:
             yield chunk
+        if length > budget:
+            yield Oversize(pos, op, length)
+            pos += 9 + length
+            fh.seek(pos)
+            continue
         content = fh.read(length)
         if op == OP_CHUNK:
             pending = (pos, content)
