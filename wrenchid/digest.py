@@ -5,6 +5,7 @@ digest."""
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 __all__ = ["file_sha256"]
@@ -17,7 +18,7 @@ def file_sha256(path: str | Path) -> str:
     h = hashlib.sha256()
     if p.is_dir():
         for f in sorted(x for x in p.rglob("*") if x.is_file()):
-            h.update(str(f.relative_to(p)).encode())
+            h.update(os.fsencode(f.relative_to(p)))  # the bytes of names that are not UTF-8
             h.update(bytes.fromhex(file_sha256(f)))
         return h.hexdigest()
     with p.open("rb") as fh:

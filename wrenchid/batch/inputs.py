@@ -58,6 +58,7 @@ __all__ = [
     "load_vehicle_map",
     "output_names",
     "pattern_regex",
+    "printable",
 ]
 
 DEFAULT_INCLUDE: tuple[str, ...] = ("*.mcap", "*.bag", "*.ulg", "*.ulog")
@@ -67,6 +68,25 @@ RESERVED_NAMES: frozenset[str] = frozenset({"fleet.parquet", "failures.csv", "ba
 """Names in the batch directory that no log's output folder may take."""
 
 _MAGIC_CHARS = re.compile(r"[*?\[]")
+
+
+def printable(text: str | os.PathLike[str]) -> str:
+    """``text`` as UTF-8-safe text: the bytes of a file name that are not UTF-8 (which Python
+    carries as lone surrogates) shown as ``\\xNN``, so that tables, JSON and terminals take it.
+    Valid text is returned unchanged."""
+    s = os.fspath(text)
+    try:
+        s.encode("utf-8")
+    except UnicodeEncodeError:
+        raw = s.encode("utf-8", "surrogateescape") if _only_escapes(s) else \
+            s.encode("utf-8", "surrogatepass")
+        return raw.decode("utf-8", "backslashreplace")
+    return s
+
+
+def _only_escapes(s: str) -> bool:
+    """Whether every lone surrogate of ``s`` stands for an undecodable byte (U+DC80..U+DCFF)."""
+    return all(0xDC80 <= ord(c) <= 0xDCFF for c in s if 0xD800 <= ord(c) <= 0xDFFF)
 
 
 def is_log_dir(path: Path) -> bool:
@@ -156,11 +176,18 @@ def expand_logs(args: Iterable[str | os.PathLike[str]],
 
 
 def _base(p: Path) -> str:
-    return p.name if p.is_dir() else p.stem
+    return _safe(p.name if p.is_dir() else p.stem)
+
+
+def _safe(part: str) -> str:
+    """A file or folder name as (part of) an output name: undecodable bytes as ``%NN`` (the
+    name goes into tables and JSON as text, and as a folder name it holds no backslash)."""
+    shown = printable(part)
+    return shown.replace("\\x", "%") if shown != part else part
 
 
 def _base_suffix(p: Path) -> str:
-    suffix = p.suffix.lstrip(".") or ("dir" if p.is_dir() else "")
+    suffix = _safe(p.suffix.lstrip(".")) or ("dir" if p.is_dir() else "")
     return f"{_base(p)}-{suffix}" if suffix else _base(p)
 
 
@@ -170,8 +197,8 @@ def _separate(group: Sequence[Path], base: Callable[[Path], str], first: int
     group's names distinct (case-insensitively) and not reserved; None if no k does."""
     depth = max(len(p.parent.parts) for p in group)
     for k in range(first, depth + 1):
-        cand = {p: "-".join([*(p.parent.parts[-k:] if k else ()), base(p)]).lstrip("/-")
-                or base(p) for p in group}
+        cand = {p: "-".join([*(_safe(x) for x in (p.parent.parts[-k:] if k else ())),
+                             base(p)]).lstrip("/-") or base(p) for p in group}
         lowered = {c.lower() for c in cand.values()}
         if len(lowered) == len(group) and not lowered & RESERVED_NAMES:
             return cand
@@ -204,7 +231,7 @@ def output_names(logs: Sequence[Path]) -> dict[Path, str]:
     for p in sorted(names, key=str):
         n = names[p]
         if n.lower() in taken or n.lower() in RESERVED_NAMES:
-            n = f"{n}-{hashlib.sha1(str(p).encode()).hexdigest()[:8]}"
+            n = f"{n}-{hashlib.sha1(os.fsencode(p)).hexdigest()[:8]}"
             names[p] = n
         taken.add(n.lower())
     return names

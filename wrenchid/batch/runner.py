@@ -27,11 +27,18 @@ is checked without reading the logs. A log that failed on its input (a
 would fail again; a failure for any other reason (a worker that died, a full disk) is retried.
 ``force=True`` replays everything.
 
-Writing. Each log's three files are written by its worker in one transaction (all or none);
-``fleet.parquet``, ``failures.csv`` and ``batch.json`` are written together in one transaction at
-the end. The manifest is also saved at least every few seconds while a batch runs, so an
-interrupted batch resumes where it stopped. Folders of skipped logs whose name changed are
-moved in one transaction before any log is replayed.
+Writing. Each log's three files are written by its worker in one transaction (all or none),
+with the log's journal entry last (:mod:`wrenchid.batch.journal`); ``fleet.parquet``,
+``failures.csv`` and ``batch.json`` are written together in one transaction at the end, and the
+journal removed after. A batch stopped at any moment (Ctrl-C, SIGTERM, SIGKILL, a power cut)
+resumes where it stopped: the next run merges the journal into the manifest, removes the
+temporary files of processes that are gone from the log folders, and replays only what was
+not finished. Folders of skipped logs whose name changed are moved in one transaction before
+any log is replayed.
+
+Logs that are not regular files or folders (a FIFO, a device) are refused without being opened,
+each with one line in ``failures.csv``. Paths are kept exactly (also names that are not UTF-8);
+the tables show undecodable bytes as ``\\xNN`` and the output folders as ``%NN``.
 """
 
 from __future__ import annotations
@@ -39,6 +46,8 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -54,18 +63,29 @@ from wrenchid.batch.inputs import (
     expand_logs,
     load_vehicle_map,
     output_names,
+    printable,
+)
+from wrenchid.batch.journal import (
+    JOURNAL,
+    clear_journal,
+    entry_of,
+    has_outputs,
+    read_journal,
+    remove_outputs,
 )
 from wrenchid.batch.workers import (
+    NOT_ON_WORKER,
     LogOutcome,
     LogTask,
     check_scheduler,
     default_jobs,
+    input_problem,
     replay_task,
     run_tasks,
 )
 from wrenchid.digest import file_sha256
 from wrenchid.errors import ConfigError, DataError, one_line
-from wrenchid.fileio import Transaction, dumps
+from wrenchid.fileio import Transaction, dumps, sweep_stale
 from wrenchid.outputs.common import check_version, read_json
 from wrenchid.outputs.fleet import FAILURE_COLUMNS, FailuresTable, FleetTable, FleetViews
 from wrenchid.outputs.manifest import MANIFEST_FORMAT_VERSION, BatchManifest, ManifestEntry
@@ -102,7 +122,6 @@ FAILURES = "failures.csv"
 FLEET_VERSION = 1
 """Version of the fleet-row computation; part of the options key, so a change replays."""
 
-_SAVE_EVERY_S = 5.0
 _RUNNING = ".batch-running"
 _LOCK = ".batch.lock"
 
@@ -119,7 +138,7 @@ def _signature(path: Path) -> str:
     if path.is_dir():
         h = hashlib.sha256()
         for p in sorted(x for x in path.rglob("*") if x.is_file()):
-            h.update(f"{p.relative_to(path)}={one(p)};".encode())
+            h.update(os.fsencode(p.relative_to(path)) + f"={one(p)};".encode())
         return "dir:" + h.hexdigest()
     return one(path)
 
@@ -226,17 +245,21 @@ def _write_manifest(out: Path, entries: Mapping[str, ManifestEntry]) -> None:
         BatchManifest(entries).write(tx, out / MANIFEST)
 
 
-def _remove_outputs(d: Path) -> None:
-    """Delete a log folder's replay outputs (and the folder when nothing else is in it)."""
-    for name in REPLAY_FILES:
-        with contextlib.suppress(OSError):
-            (d / name).unlink()
-    with contextlib.suppress(OSError):
-        d.rmdir()
-
-
-def _has_outputs(d: Path) -> bool:
-    return all((d / n).is_file() for n in REPLAY_FILES)
+def _previous(out: Path, paths: Sequence[Path], names: Mapping[Path, str]
+              ) -> tuple[dict[str, ManifestEntry], str | None]:
+    """The manifest with the journal of an unfinished batch merged in (its entries are newer),
+    and a warning about an unreadable manifest. After an unfinished batch the temporary files
+    of processes that are gone are removed from the log folders."""
+    manifest, problem = _read_manifest(out)
+    journal, unfinished = read_journal(out)
+    manifest.update(journal)
+    if unfinished:
+        folders = {names[p] for p in paths} | {e.name for e in manifest.values()}
+        for name in folders:
+            sweep_stale(out / name)
+        sweep_stale(out / JOURNAL)
+        sweep_stale(out)
+    return manifest, problem
 
 
 def options_key(options: ReplayOptions, vehicle_sha256: str) -> str:
@@ -250,7 +273,7 @@ def _still_valid(prev: ManifestEntry, out: Path) -> bool:
     """Whether an unchanged log's recorded outcome stands: outputs in place, or an input
     failure."""
     if prev.ok:
-        return prev.row is not None and _has_outputs(out / prev.name)
+        return prev.row is not None and has_outputs(out / prev.name)
     return not prev.retry
 
 
@@ -269,6 +292,7 @@ class _Plan:
     sha256: str = ""
     previous: ManifestEntry | None = None
     skip: bool = False
+    refused: str | None = None
 
 
 def _make_plans(paths: Sequence[Path], names: Mapping[Path, str], vmap: VehicleMap,
@@ -286,12 +310,13 @@ def _make_plans(paths: Sequence[Path], names: Mapping[Path, str], vmap: VehicleM
                 vehicles[vf] = (load_vehicle(vf), file_sha256(vf))
             veh, vsha = vehicles[vf]
             key = options_key(opts, vsha)
+        refused = input_problem(log)
         try:
             sig, size = _signature(log), _size(log)
         except OSError:
             sig, size = "", 0
         plans.append(_Plan(log, names[log], vf, veh, key, sig, size,
-                           previous=manifest.get(str(log))))
+                           previous=manifest.get(str(log)), refused=refused))
     return plans, vehicles
 
 
@@ -300,6 +325,8 @@ def _hash_changed(plans: Sequence[_Plan], workers: int) -> None:
     todo = []
     for p in plans:
         prev = p.previous
+        if p.refused is not None:  # never opened (a FIFO would block)
+            continue
         if prev is not None and prev.signature == p.signature and prev.sha256:
             p.sha256 = prev.sha256
         elif prev is not None:
@@ -321,7 +348,8 @@ def _mark_skips(plans: Sequence[_Plan], out: Path, force: bool) -> None:
     """Mark the logs whose recorded outcome stands (same content, vehicle and options)."""
     for p in plans:
         prev = p.previous
-        if p.vehicle is None or force or prev is None or not p.sha256 \
+        if p.vehicle is None or p.refused is not None or force or prev is None \
+                or not p.sha256 \
                 or prev.sha256 != p.sha256 or prev.key != p.key:
             continue
         p.skip = _still_valid(prev, out)
@@ -338,7 +366,7 @@ def _relocate(out: Path, plans: Sequence[_Plan], current: set[str]) -> None:
         if p.skip or prev is None or not prev.ok:
             continue
         if prev.name != p.name and prev.name.lower() not in current:
-            _remove_outputs(out / prev.name)
+            remove_outputs(out / prev.name)
     if not moves:
         return
     with Transaction() as tx:
@@ -367,6 +395,14 @@ def _unmapped(p: _Plan, mapping: str) -> ManifestEntry:
                                  "(\"**\" matches every log)")
 
 
+def _refusal(p: _Plan) -> ManifestEntry:
+    """The manifest entry of a log that is not a regular file or folder."""
+    return ManifestEntry(p.name, "", p.signature, p.size, vehicle_file=str(p.vehicle_file or ""),
+                         status="failed", error="LogError", retry=True,
+                         message=f"{printable(p.log)}: {p.refused}; only regular files and "
+                                 "log folders are read")
+
+
 def _entries_before(plans: Sequence[_Plan], manifest: Mapping[str, ManifestEntry],
                     mapping: str, out: Path) -> tuple[dict[str, ManifestEntry], list[str]]:
     """The manifest entries that stand before any log is replayed (skipped logs, logs without
@@ -376,6 +412,10 @@ def _entries_before(plans: Sequence[_Plan], manifest: Mapping[str, ManifestEntry
     for p in plans:
         if p.skip and p.previous is not None:
             entries[str(p.log)] = _carried(p)
+    for p in plans:
+        if p.refused is not None and p.vehicle is not None:
+            entries[str(p.log)] = _refusal(p)
+            remove_outputs(out / p.name)  # of an earlier success: the folders match the table
     no_vehicle = [p for p in plans if p.vehicle is None]
     for p in no_vehicle:
         entries[str(p.log)] = _unmapped(p, mapping)
@@ -398,44 +438,33 @@ def _entries_before(plans: Sequence[_Plan], manifest: Mapping[str, ManifestEntry
 
 
 class _Recorder:
-    """Records each outcome as it arrives: the manifest entry, the progress callback, and the
-    manifest saved every few seconds."""
+    """Records each outcome as it arrives: the manifest entry (after checking that the
+    outputs the worker wrote are there for this process too) and the progress callback."""
 
-    def __init__(self, out: Path, plans: Sequence[_Plan], entries: dict[str, ManifestEntry],
-                 vehicles: Mapping[Path, tuple[Vehicle, str]], total: int,
+    def __init__(self, out: Path, tasks: Sequence[LogTask], entries: dict[str, ManifestEntry],
                  progress: Progress | None) -> None:
         self.out = out
-        self.by_log = {str(p.log): p for p in plans}
+        self.by_log = {t.log: t for t in tasks}
         self.entries = entries
-        self.vehicles = vehicles
-        self.total = total
+        self.total = len(tasks)
         self.progress = progress
         self.outcomes: list[LogOutcome] = []
-        self.last_save = time.monotonic()
 
     def __call__(self, o: LogOutcome) -> None:
-        p = self.by_log[o.log]
+        task = self.by_log[o.log]
+        o = replace(o, sha256=o.sha256 or task.sha256)
+        if o.ok and not has_outputs(self.out / task.name):
+            o = replace(o, ok=False, row=None, error=NOT_ON_WORKER, retry=True, message=(
+                f"{printable(self.out / task.name)}: the worker wrote this log's outputs, but "
+                "they are not there for the command: the batch directory must be on storage "
+                "the command and every worker see under the same path"))
         self.outcomes.append(o)
-        sha = o.sha256 or p.sha256
-        common: dict[str, Any] = {
-            "name": p.name, "sha256": sha, "signature": p.signature, "size_bytes": p.size,
-            "vehicle_file": str(p.vehicle_file),
-            "vehicle_sha256": self.vehicles[p.vehicle_file][1] if p.vehicle_file else "",
-            "key": p.key, "seconds": round(o.seconds, 4)}
-        if o.ok and o.row is not None:
-            row = {**o.row, "name": p.name, "log": str(p.log), "size_bytes": p.size,
-                   "sha256": sha, "vehicle_file": str(p.vehicle_file)}
-            entry = ManifestEntry(**common, status="ok", row=row)
-        else:
-            entry = ManifestEntry(**common, status="failed", error=o.error, message=o.message,
-                                  retry=o.retry, traceback=o.detail)
-            _remove_outputs(self.out / p.name)
+        entry = entry_of(task, o)
+        if not entry.ok:
+            remove_outputs(self.out / task.name)
         self.entries[o.log] = entry
         if self.progress is not None:
             self.progress(len(self.outcomes), self.total, o)
-        if time.monotonic() - self.last_save > _SAVE_EVERY_S:
-            _write_manifest(self.out, self.entries)
-            self.last_save = time.monotonic()
 
 
 def _check_arguments(out_dir: str | os.PathLike[str], jobs: int | None,
@@ -498,7 +527,7 @@ def run_batch(
         raise ConfigError(f"`out_dir` {out}: cannot create the directory ({err.strerror})",
                           param="out_dir") from None
     with _locked(out):
-        manifest, problem = _read_manifest(out)
+        manifest, problem = _previous(out, paths, names)
         plans, vehicles = _make_plans(paths, names, vmap, opts, manifest)
         if not force:
             _hash_changed(plans, jobs or default_jobs())
@@ -507,25 +536,61 @@ def run_batch(
         entries, warnings = _entries_before(plans, manifest, vmap.describe(), out)
         if problem:
             warnings.insert(0, problem)
-        todo = sorted((p for p in plans if not p.skip and p.vehicle is not None),
-                      key=lambda q: (-q.size, str(q.log)))
-        running = str(out / _RUNNING) if scheduler is None else None
-        tasks = [LogTask(str(p.log), p.name, str(out), p.vehicle, str(p.vehicle_file), opts,
-                         p.size, running) for p in todo if p.vehicle is not None]
-        record = _Recorder(out, plans, entries, vehicles, len(tasks), progress)
+        tasks = _tasks(plans, vehicles, out, opts, scheduler is None)
+        record = _Recorder(out, tasks, entries, progress)
         try:
-            workers = run_tasks(tasks, record, jobs=jobs, scheduler=scheduler,
-                                function=function)
+            with _terminate_as_exit():
+                workers = run_tasks(tasks, record, jobs=jobs, scheduler=scheduler,
+                                    function=function)
         except BaseException:
             _write_manifest(out, entries)
+            clear_journal(out)
             raise
         written, table, failures = _finish(out, paths, entries)
-    replayed_bytes = sum(record.by_log[o.log].size for o in record.outcomes)
+        clear_journal(out)
+    replayed_bytes = sum(t.size_bytes for t in tasks if t.log in
+                         {o.log for o in record.outcomes})
     return BatchResult(
         out, tuple(paths), names, tuple(sorted(record.outcomes, key=lambda o: o.log)),
         tuple(p.log for p in plans if p.skip), table.frame, failures.frame,
         time.perf_counter() - t_start, replayed_bytes, workers, written, tuple(warnings),
         table.views)
+
+
+def _tasks(plans: Sequence[_Plan], vehicles: Mapping[Path, tuple[Vehicle, str]], out: Path,
+           opts: ReplayOptions, local: bool) -> list[LogTask]:
+    """The tasks of the logs to replay, largest first."""
+    todo = sorted((p for p in plans if not p.skip and p.vehicle is not None
+                   and p.refused is None), key=lambda q: (-q.size, str(q.log)))
+    running = str(out / _RUNNING) if local else None
+    return [LogTask(str(p.log), p.name, str(out), p.vehicle, str(p.vehicle_file), opts,
+                    p.size, running, key=p.key, signature=p.signature,
+                    vehicle_sha256=vehicles[p.vehicle_file][1] if p.vehicle_file else "",
+                    sha256=p.sha256, journal=True)
+            for p in todo if p.vehicle is not None]
+
+
+@contextlib.contextmanager
+def _terminate_as_exit() -> Iterator[None]:
+    """SIGTERM raises SystemExit(143) in the main thread while the block runs, so that the
+    workers are stopped and the manifest written as for Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_term(signum: int, frame: Any) -> None:
+        raise SystemExit(128 + signum)
+
+    try:
+        old = signal.signal(signal.SIGTERM, on_term)
+    except (ValueError, OSError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        with contextlib.suppress(ValueError, OSError):
+            signal.signal(signal.SIGTERM, old)
 
 
 def _finish(out: Path, paths: Sequence[Path], entries: Mapping[str, ManifestEntry]
@@ -538,10 +603,12 @@ def _finish(out: Path, paths: Sequence[Path], entries: Mapping[str, ManifestEntr
         if e is None:
             continue
         if e.ok and e.row is not None:
-            rows.append(e.row)
+            rows.append({k: printable(v) if isinstance(v, str) else v
+                         for k, v in e.row.items()})
         else:
-            failures.append({"log": str(log), "name": e.name, "vehicle_file": e.vehicle_file,
-                             "error": e.error, "message": e.message})
+            failures.append({"log": printable(log), "name": e.name,
+                             "vehicle_file": printable(e.vehicle_file),
+                             "error": e.error, "message": printable(e.message)})
     table = fleet_table(rows)
     fail = FailuresTable.from_rows(failures)
     targets = (out / FLEET, out / FAILURES, out / MANIFEST)

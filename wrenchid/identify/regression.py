@@ -47,6 +47,7 @@ __all__ = [
     "LinearFit",
     "Loss",
     "RankDeficient",
+    "distinct",
     "effective_dof",
     "fit_linear",
     "integrated_time",
@@ -63,6 +64,20 @@ LOSSES: tuple[str, ...] = ("linear", "huber", "cauchy", "tukey")
 _TUNING = {"huber": 1.345, "cauchy": 2.385, "tukey": 4.685}
 
 _MAX_COND = 1e6  # column-scaled condition number beyond which the design counts as singular
+
+
+def distinct(a: IntArray) -> IntArray:
+    """The sorted distinct values of an integer array: ``np.unique(a)`` by sorting (numpy's
+    hash-table ``unique`` of numpy 2.3 and later takes 20 to 40 times as long on the 10⁵ to 10⁶
+    samples of a flight)."""
+    s = np.sort(np.asarray(a).ravel())
+    if s.size < 2:
+        return s
+    keep = np.empty(s.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    out: IntArray = s[keep]
+    return out
 
 
 @dataclass(frozen=True)
@@ -105,7 +120,7 @@ class Design:
     @property
     def n_samples(self) -> int:
         """Number of distinct time samples."""
-        return int(np.unique(self.sample).size)
+        return int(distinct(self.sample).size)
 
     @classmethod
     def from_blocks(
@@ -484,7 +499,7 @@ def fit_linear(
         raise IdentificationError(f"{context}: non-finite values reached the regression")
     ch = design.channel
     n_ch = len(design.channels)
-    used = np.unique(ch)
+    used = distinct(ch)
     # start: channels normalised by the spread of their measurements
     cw = np.ones(n_ch)
     for c in used:
@@ -516,7 +531,7 @@ def _irls(design: Design, w_row: FloatArray, loss: str, weight_channels: bool,
     X, y = design.X, design.y
     m, p = X.shape
     ch = design.channel
-    used = np.unique(ch)
+    used = distinct(ch)
     robust = np.ones(m)
     theta = np.zeros(p)
     sigma = np.ones(len(design.channels))
@@ -562,7 +577,7 @@ def _finish(design: Design, theta: FloatArray, ainv: FloatArray, cond: float, si
     """Covariances (textbook and batch means) and the LinearFit."""
     X, y = design.X, design.y
     m, p = X.shape
-    used = np.unique(design.channel)
+    used = distinct(design.channel)
     w = w_row * robust
     nu = design.noise
     r = y - X @ theta
@@ -671,7 +686,7 @@ def quality(design: Design, theta: FloatArray, condition_number: float | None = 
     r = design.y - design.X @ theta
     r2: dict[str, float] = {}
     rms: dict[str, float] = {}
-    for c in np.unique(design.channel):
+    for c in distinct(design.channel):
         sel = design.channel == c
         yc = design.y[sel]
         ss_tot = float(np.sum((yc - yc.mean()) ** 2))
