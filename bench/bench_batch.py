@@ -10,6 +10,13 @@ ratio, measured in the same run. Last, an unchanged re-run shows the cost of the
 
     .venv/bin/python bench/bench_batch.py                 # 100 logs of 5 minutes
     .venv/bin/python bench/bench_batch.py --logs 20 --minutes 1
+    .venv/bin/python bench/bench_batch.py --baseline /tmp/old     # old tree measured first
+
+Each batch runs in a fresh process (``PYTHONPATH`` naming the tree measured). With
+``--baseline SRC`` (a source tree holding an older ``wrenchid/``, e.g. from ``git archive``),
+each worker count is measured with the baseline first and then this tree, one right after the
+other, and the speed-up is their ratio: on a machine shared with other work the two see about
+the same load, which absolute figures measured at different times do not.
 
 The cache holds about 65 MB per 5-minute flight and, per worker count, the batch outputs
 (about 24 MB per 5-minute log). The page cache is warm after the first pass (the files are read
@@ -22,6 +29,7 @@ import argparse
 import json
 import os
 import shutil
+import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -96,6 +104,37 @@ def _links(cache: Path, sources: list[Path], n: int) -> Path:
     return d
 
 
+_CHILD = """
+import json, sys, time
+from wrenchid.batch import run_batch
+t0 = time.perf_counter()
+res = run_batch([sys.argv[1]], sys.argv[2], sys.argv[3], jobs=int(sys.argv[4]), force=True)
+secs = time.perf_counter() - t0
+print(json.dumps({"seconds": secs, "ok": res.n_ok, "failed": res.n_failed,
+                  "failures": res.failures.head(3).to_dict("records")}))
+"""
+
+
+def _measure(src: Path, logs: Path, vehicle: Path, out: Path, workers: int) -> dict[str, object]:
+    """One batch of every log (``force``) into a fresh ``out``, in a fresh process that imports
+    wrenchid from ``src``."""
+    if out.exists():
+        shutil.rmtree(out)
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    done = subprocess.run([sys.executable, "-c", _CHILD, str(logs), str(vehicle), str(out),
+                           str(workers)], env=env, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise SystemExit(f"batch with {src} failed:\n{done.stderr[-2000:]}")
+    result: dict[str, object] = json.loads(done.stdout.strip().splitlines()[-1])
+    return result
+
+
+def _line(label: str, n: int, mb: float, r: dict[str, object]) -> str:
+    secs = float(r["seconds"])  # type: ignore[arg-type]
+    return (f"{label}: {secs:7.1f} s  {n / secs * 60:7.1f} logs/min  {mb / secs:6.1f} MB/s  "
+            f"({r['ok']} ok, {r['failed']} failed)")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--logs", type=int, default=100)
@@ -103,6 +142,8 @@ def main() -> int:
     ap.add_argument("--distinct", type=int, default=len(FLIGHTS))
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     ap.add_argument("--cache", type=Path, default=Path("/tmp/wrenchid-bench-batch"))
+    ap.add_argument("--baseline", type=Path, default=None, metavar="SRC",
+                    help="a source tree (holding wrenchid/) to measure first, for the ratio")
     args = ap.parse_args()
 
     from wrenchid.batch import run_batch
@@ -120,21 +161,23 @@ def main() -> int:
     total_mb = sum(sources[i % len(sources)].stat().st_size for i in range(args.logs)) / 1e6
     print(f"batch: {args.logs} logs, {total_mb:.0f} MB in all", flush=True)
 
+    here = Path(__file__).resolve().parents[1]
     results: dict[int, float] = {}
     for w in (int(x) for x in args.workers.split(",")):
         out = cache / f"out-{w}"
-        if out.exists():
-            shutil.rmtree(out)
-        t0 = time.perf_counter()
-        res = run_batch([logs], vehicle, out, jobs=w, force=True)
-        secs = time.perf_counter() - t0
-        results[w] = secs
-        bad = res.n_failed
-        print(f"{w} worker{'s' if w > 1 else ' '}: {secs:7.1f} s  {args.logs / secs * 60:7.1f} "
-              f"logs/min  {total_mb / secs:6.1f} MB/s  ({res.n_ok} ok, {bad} failed)",
+        label = f"{w} worker{'s' if w > 1 else ' '}"
+        if args.baseline is not None:
+            base = _measure(args.baseline, logs, vehicle, out, w)
+            print(_line(f"{label}, baseline", args.logs, total_mb, base), flush=True)
+        r = _measure(here, logs, vehicle, out, w)
+        results[w] = float(r["seconds"])  # type: ignore[arg-type]
+        print(_line(f"{label}{', this tree' if args.baseline else ''}", args.logs, total_mb, r),
               flush=True)
-        if bad:
-            print(json.dumps(res.failures.head(3).to_dict("records"), indent=1))
+        if r["failed"]:
+            print(json.dumps(r["failures"], indent=1))
+        if args.baseline is not None:
+            print(f"  speed-up over the baseline with {w} worker{'s' if w > 1 else ''}: "
+                  f"{float(base['seconds']) / results[w]:.2f}x", flush=True)  # type: ignore[arg-type]
     if 1 in results:
         for w, secs in results.items():
             if w != 1:
@@ -145,6 +188,7 @@ def main() -> int:
     again = run_batch([logs], vehicle, cache / f"out-{last}", jobs=last)
     print(f"unchanged re-run: {time.perf_counter() - t0:.2f} s for {args.logs} logs "
           f"({len(again.skipped)} skipped, {len(again.replayed)} replayed)")
+    print(f"load average at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
     return 0
 
 

@@ -1,6 +1,6 @@
-"""``wrenchid batch`` on simulated flights: the process pool and a Dask cluster agree, the fleet
-rows match the simulation's truth, failures are recorded, unchanged logs are skipped, and the
-report shows the fleet.
+"""``wrenchid batch`` on simulated flights (on the local pool; the Dask cluster is in
+test_batch_cluster.py): the fleet rows match the simulation's truth, failures are recorded,
+unchanged logs are skipped, and the report shows the fleet.
 
 The fleet: airframe hb-01 hovers on days 0, 10 and 20 with its propellers giving 100 %, 95 % and
 90 % of the nominal thrust (the vehicle file keeps the nominal k_T, as an operator's would);
@@ -10,20 +10,16 @@ bytes, a text file named .mcap, an MCAP named .bag, and an MCAP cut in half.
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import io
 import re
 import shutil
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
-import yaml
-from simlogs import DAY_NS, replay_vehicle, write_flight
+from batchutil import HOVER_S, KT, CommandRun, Fleet
+from simlogs import DAY_NS
 
 from wrenchid.batch.runner import LogTask, run_batch, run_tasks
 from wrenchid.cli import main
@@ -31,107 +27,8 @@ from wrenchid.errors import ConfigError
 from wrenchid.estimate import EstimatorGains
 from wrenchid.frames import GRAVITY
 from wrenchid.replay import ReplayOptions
-from wrenchid.sim.physics import OUT
 from wrenchid.sim.runner import START_NS
 from wrenchid.vehicle import load_vehicle
-
-HOVER_S = 6.0
-KT = {"day00": 1.00, "day10": 0.95, "day20": 0.90}
-
-
-@dataclass(frozen=True)
-class Fleet:
-    root: Path
-    logs: Path
-    mapping: Path
-    wall_episodes: int
-    wall_first_contact_s: float
-    mass: float
-
-
-@pytest.fixture(scope="module")
-def fleet(tmp_path_factory: pytest.TempPathFactory) -> Fleet:
-    root = tmp_path_factory.mktemp("fleet")
-    logs = root / "logs"
-    veh = root / "vehicles"
-    base = Path(__file__).resolve().parents[2] / "datasets" / "vehicles" / "hummingbird.yaml"
-    hb1 = replay_vehicle(veh / "hb-01.yaml", base)
-    hb2 = replay_vehicle(veh / "hb-02.yaml", base)
-    text = yaml.safe_load(hb2.read_text())
-    text["name"] = "hb-02"
-    hb2.write_text(yaml.safe_dump(text, sort_keys=False))
-    text = yaml.safe_load(hb1.read_text())
-    text["name"] = "hb-01"
-    hb1.write_text(yaml.safe_dump(text, sort_keys=False))
-    nominal = load_vehicle(base)
-    for i, (day, factor) in enumerate(KT.items()):
-        write_flight(logs / "hb-01" / day, "hover", nominal, duration=HOVER_S, seed=i,
-                     start_ns=START_NS + int(day[3:]) * DAY_NS, kt_factor=factor)
-    _, wall = write_flight(logs / "hb-02" / "wall", "wall", nominal, seed=7, speed=2.0,
-                           start_ns=START_NS + 5 * DAY_NS)
-    bad = logs / "bad"
-    bad.mkdir()
-    good = (logs / "hb-01" / "day00" / "log.mcap").read_bytes()
-    (bad / "empty.mcap").write_bytes(b"")
-    (bad / "cut.mcap").write_bytes(good[:300])
-    (bad / "notes.mcap").write_text("flight notes: gusty, prop 3 chipped\n")
-    (bad / "named.bag").write_bytes(good)
-    (bad / "half.mcap").write_bytes(good[: len(good) // 2])
-    mapping = root / "fleet.yaml"
-    mapping.write_text('"logs/hb-02": vehicles/hb-02.yaml\n"**": vehicles/hb-01.yaml\n')
-    plane = wall.out[:, OUT.PLANE].astype(int)
-    names = [p.name for p in wall.scenario.planes]
-    touching = np.array([i >= 0 and names[i] != "floor" for i in plane])
-    first = float(wall.t[np.flatnonzero(touching)[0]])
-    return Fleet(root, logs, mapping, wall.collisions, first, nominal.mass)
-
-
-def _args(f: Fleet) -> list[str]:
-    # a folder, a recursive glob and a folder of bad files (with the .bag picked up by the
-    # default patterns)
-    return [str(f.logs / "hb-01"), str(f.logs / "hb-02" / "**" / "*.mcap"), str(f.logs / "bad")]
-
-
-@dataclass(frozen=True)
-class CommandRun:
-    out: Path
-    code: int
-    stdout: str
-    stderr: str
-
-
-@pytest.fixture(scope="module")
-def pool_run(fleet: Fleet, tmp_path_factory: pytest.TempPathFactory) -> CommandRun:
-    """The fleet batch on the local pool, run once through the command line (in-process)."""
-    out = tmp_path_factory.mktemp("pool") / "batch"
-    stdout, stderr = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        code = main(["batch", *_args(fleet), "--vehicle", str(fleet.mapping), "-o", str(out),
-                     "--jobs", "2"])
-    return CommandRun(out, code, stdout.getvalue(), stderr.getvalue())
-
-
-@pytest.fixture(scope="module")
-def pool_dir(pool_run: CommandRun) -> Path:
-    assert pool_run.code == 0, pool_run.stderr
-    return pool_run.out
-
-
-def test_pool_and_dask_write_identical_fleet_tables(fleet: Fleet, pool_dir: Path,
-                                                    tmp_path: Path) -> None:
-    from distributed import LocalCluster
-
-    out = tmp_path / "dask"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                      dashboard_address=None) as cluster:
-        res = run_batch(_args(fleet), fleet.mapping, out, scheduler=cluster.scheduler_address)
-    assert res.workers.startswith("Dask scheduler") and res.workers.endswith("2 workers")
-    assert (out / "fleet.parquet").read_bytes() == (pool_dir / "fleet.parquet").read_bytes()
-    assert (out / "failures.csv").read_text() == (pool_dir / "failures.csv").read_text()
-    for name in ("day00-log", "wall-log"):
-        a = pd.read_parquet(out / name / "estimate.parquet")
-        b = pd.read_parquet(pool_dir / name / "estimate.parquet")
-        pd.testing.assert_frame_equal(a, b)
 
 
 def test_fleet_rows_against_the_simulation(fleet: Fleet, pool_dir: Path) -> None:

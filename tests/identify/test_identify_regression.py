@@ -8,7 +8,7 @@ import pytest
 from scipy import signal as sps
 
 from wrenchid.errors import IdentificationError
-from wrenchid.identify.regression import Design, fit_linear, integrated_time, quality
+from wrenchid.identify.regression import Design, distinct, fit_linear, integrated_time, quality
 
 
 def _design(X: np.ndarray, y: np.ndarray, names: tuple[str, ...] = ("a", "b"),
@@ -205,3 +205,28 @@ def test_information_from_a_few_bursts_gets_fewer_degrees_of_freedom() -> None:
     assert fit.dof_parameters[1] > 40
     assert 0.88 <= hit / reps <= 0.97
     assert hit_k < hit
+
+
+def test_distinct_is_numpys_unique(rng: np.random.Generator) -> None:
+    """The sorting ``distinct`` against ``np.unique`` (the reference) on repeated, sorted,
+    negative, single and empty integer arrays."""
+    cases = [rng.integers(-50, 50, 10_000), np.repeat(np.arange(300), 6), np.array([7]),
+             np.array([], dtype=np.int64), np.tile(np.arange(6), 1000)]
+    for a in cases:
+        got = distinct(a)
+        np.testing.assert_array_equal(got, np.unique(a))
+        assert got.dtype == a.dtype
+
+
+def test_integrated_time_is_that_of_the_direct_autocorrelation(rng: np.random.Generator) -> None:
+    """The FFT autocorrelation (zero-padded to a fast length, not a power of two) against the
+    direct sums Σ x_t x_{t+k}, through the same Sokal window: a random walk's steps filtered
+    to a correlation time of a few samples."""
+    x = sps.lfilter([1.0], [1.0, -0.8], rng.standard_normal(3001))
+    a = x - x.mean()
+    n = a.size
+    acf = np.array([np.dot(a[: n - k], a[k:]) for k in range(n // 2 + 1)])
+    csum = 1.0 + 2.0 * np.cumsum(acf[1:] / acf[0])
+    m = np.arange(1, csum.size + 1)
+    expected = float(csum[np.flatnonzero(m >= 5.0 * csum)[0]])
+    assert integrated_time(x) == pytest.approx(expected, rel=1e-10)
