@@ -184,10 +184,11 @@ def main() -> int:
                 print(f"scaling {w} vs 1 worker: {results[1] / secs:.2f}x "
                       f"(ideal {w:.0f}x on {w} free cores; the machine's other load counts)")
     last = max(results)
-    t0 = time.perf_counter()
-    again = run_batch([logs], vehicle, cache / f"out-{last}", jobs=last)
-    print(f"unchanged re-run: {time.perf_counter() - t0:.2f} s for {args.logs} logs "
-          f"({len(again.skipped)} skipped, {len(again.replayed)} replayed)")
+    for attempt in ("first, with the imports", "again"):
+        t0 = time.perf_counter()
+        again = run_batch([logs], vehicle, cache / f"out-{last}", jobs=last)
+        print(f"unchanged re-run ({attempt}): {time.perf_counter() - t0:.2f} s for "
+              f"{args.logs} logs ({len(again.skipped)} skipped, {len(again.replayed)} replayed)")
     print(f"load average at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
     return 0
 
