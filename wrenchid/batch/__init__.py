@@ -5,8 +5,11 @@ ones, and condense the fleet into one table.
   names, the ``pattern: vehicle.yaml`` mapping;
 * :mod:`wrenchid.batch.runner`: the plan and the batch directory (``DIR/<name>/``,
   ``fleet.parquet``, ``failures.csv``, ``batch.json``);
-* :mod:`wrenchid.batch.workers`: the task of one log and the workers that run it (a local
-  process pool or a Dask cluster);
+* :mod:`wrenchid.batch.task`: the task of one log (replay, fleet row, outputs and journal
+  entry in one transaction; inputs checked where the worker runs);
+* :mod:`wrenchid.batch.journal`: one entry per finished log, so that a stopped batch resumes;
+* :mod:`wrenchid.batch.workers`: the workers that run the tasks, a local process pool
+  (:mod:`wrenchid.batch.pool`) or a Dask cluster;
 * :mod:`wrenchid.batch.fleet`: the fleet row of one replay (events, peak force, free-flight
   bias, the thrust coefficient from hover) and the per-vehicle views (summary, trends,
   outliers, collision rates), written into ``fleet.parquet`` with the rows.

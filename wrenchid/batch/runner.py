@@ -548,8 +548,8 @@ def run_batch(
             raise
         written, table, failures = _finish(out, paths, entries)
         clear_journal(out)
-    replayed_bytes = sum(t.size_bytes for t in tasks if t.log in
-                         {o.log for o in record.outcomes})
+    replayed = {o.log for o in record.outcomes}
+    replayed_bytes = sum(t.size_bytes for t in tasks if t.log in replayed)
     return BatchResult(
         out, tuple(paths), names, tuple(sorted(record.outcomes, key=lambda o: o.log)),
         tuple(p.log for p in plans if p.skip), table.frame, failures.frame,

@@ -594,8 +594,9 @@ def _finish(design: Design, theta: FloatArray, ainv: FloatArray, cond: float, si
         score_rows = score_rows + w[:, None] * nu * theta
     uniq, inv = np.unique(design.sample, return_inverse=True)
     n_s = uniq.size
-    scores = np.stack([np.bincount(inv, weights=score_rows[:, j], minlength=n_s)
-                       for j in range(p)], axis=1)
+    scores = np.empty((n_s, p))
+    for j in range(p):  # the sums of each sample's rows (bincount: a tenth of np.add.at's time)
+        scores[:, j] = np.bincount(inv, weights=score_rows[:, j], minlength=n_s)
     tau = integrated_time(scores[:, : (p if primary is None else primary)])
     warnings: list[str] = []
     if n_blocks is None:
