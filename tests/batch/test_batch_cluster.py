@@ -169,8 +169,16 @@ def test_logs_only_the_command_sees_fail_one_line_each(dask_cluster: Cluster, fl
     assert pd.read_parquet(out / "fleet.parquet").empty
     assert not [p for p in out.iterdir() if p.is_dir() and not p.name.startswith(".")]
     assert res.stderr.count("NotOnWorker") == 2
-    # the next run tries them again (the storage may be shared by then)
-    again = bounded(lambda: cli("batch", logs, "--vehicle",
-                                fleet.root / "vehicles" / "hb-01.yaml", "-o", out,
-                                "--scheduler", dask_cluster.address), timeout=120)
-    assert "2 replayed: 0 ok, 2 failed" in again.stdout
+    # tried again by the next run (the storage may be shared by then)
+    assert all(e.retry for e in BatchManifest.read(out / "batch.json").logs.values())
+    # a batch directory only the command sees: each log says so, and the workers write nothing
+    hidden_out = dask_cluster.hidden / f"{tmp_path.name}-out"
+    visible = copies(fleet.logs / "hb-01" / "day20" / "log.mcap", tmp_path / "visible", 2)
+    res = bounded(lambda: cli("batch", visible, "--vehicle",
+                              fleet.root / "vehicles" / "hb-01.yaml", "-o", hidden_out,
+                              "--scheduler", dask_cluster.address), timeout=120)
+    assert res.returncode == 0, res.stderr
+    failures = pd.read_csv(hidden_out / "failures.csv")
+    assert len(failures) == 2 and set(failures["error"]) == {"NotOnWorker"}
+    assert all(m.startswith(f"{hidden_out}: the batch directory is not there on the worker (")
+               for m in failures["message"])

@@ -133,7 +133,7 @@ def _fail(task: LogTask, error: str, message: str, retry: bool, t0: float, sha: 
     failure is journalled (an input failure is not tried again)."""
     outcome = LogOutcome(task.log, task.name, False, None, sha, error, message, retry,
                          time.perf_counter() - t0, detail)
-    if task.journal:
+    if task.journal and Path(task.out_dir).is_dir():  # not made here if the worker lacks it
         remove_outputs(Path(task.out_dir) / task.name)
         with contextlib.suppress(WrenchidError, OSError), Transaction() as tx:
             write_entry(tx, Path(task.out_dir), task.log, entry_of(task, outcome))
@@ -141,7 +141,12 @@ def _fail(task: LogTask, error: str, message: str, retry: bool, t0: float, sha: 
 
 
 def _checked(task: LogTask, t0: float) -> LogOutcome | None:
-    """The failure of a log that cannot be read here, before anything is opened."""
+    """The failure of a log that cannot be read here, or of a batch directory that is not
+    there, before anything is opened."""
+    if not Path(task.out_dir).is_dir():
+        return _fail(task, NOT_ON_WORKER, f"{printable(task.out_dir)}: the batch directory is "
+                     f"not there on the worker ({_where()}): it must be on storage the command "
+                     "and every worker see under the same path", True, t0)
     problem = input_problem(task.log)
     if problem is None:
         return None
@@ -200,10 +205,6 @@ def _replay(task: LogTask, t0: float) -> LogOutcome:
                                   seconds=time.perf_counter() - t0)
                 write_entry(tx, Path(task.out_dir), task.log, entry_of(task, done))
     except (WrenchidError, OSError, ValueError, UnicodeError) as err:
-        if not Path(task.out_dir).is_dir():
-            return _fail(task, NOT_ON_WORKER, f"{printable(task.out_dir)}: the batch directory "
-                         f"is not there on the worker ({_where()}): it must be on storage the "
-                         "command and every worker see under the same path", True, t0, sha)
         return _fail(task, type(err).__name__, _one_line(err), True, t0, sha)
     return LogOutcome(task.log, task.name, True, row, outcome.sha256,
                       seconds=time.perf_counter() - t0)
