@@ -542,7 +542,8 @@ def run_batch(
             with _terminate_as_exit():
                 workers = run_tasks(tasks, record, jobs=jobs, scheduler=scheduler,
                                     function=function)
-        except BaseException:
+        except BaseException:  # what finished, also logs whose outcome was still on its way
+            entries.update(read_journal(out)[0])
             _write_manifest(out, entries)
             clear_journal(out)
             raise
