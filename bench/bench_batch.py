@@ -29,6 +29,7 @@ import argparse
 import json
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import time
@@ -142,6 +143,9 @@ def main() -> int:
     ap.add_argument("--distinct", type=int, default=len(FLIGHTS))
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     ap.add_argument("--cache", type=Path, default=Path("/tmp/wrenchid-bench-batch"))
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="measure each worker count this many times (baseline and this tree "
+                    "alternating); the medians are reported")
     ap.add_argument("--baseline", type=Path, default=None, metavar="SRC",
                     help="a source tree (holding wrenchid/) to measure first, for the ratio")
     args = ap.parse_args()
@@ -166,18 +170,28 @@ def main() -> int:
     for w in (int(x) for x in args.workers.split(",")):
         out = cache / f"out-{w}"
         label = f"{w} worker{'s' if w > 1 else ' '}"
-        if args.baseline is not None:
-            base = _measure(args.baseline, logs, vehicle, out, w)
-            print(_line(f"{label}, baseline", args.logs, total_mb, base), flush=True)
-        r = _measure(here, logs, vehicle, out, w)
-        results[w] = float(r["seconds"])  # type: ignore[arg-type]
-        print(_line(f"{label}{', this tree' if args.baseline else ''}", args.logs, total_mb, r),
-              flush=True)
-        if r["failed"]:
-            print(json.dumps(r["failures"], indent=1))
-        if args.baseline is not None:
-            print(f"  speed-up over the baseline with {w} worker{'s' if w > 1 else ''}: "
-                  f"{float(base['seconds']) / results[w]:.2f}x", flush=True)  # type: ignore[arg-type]
+        ratios = []
+        times = []
+        for k in range(args.repeat):
+            tag = f" #{k + 1}" if args.repeat > 1 else ""
+            if args.baseline is not None:
+                base = _measure(args.baseline, logs, vehicle, out, w)
+                print(_line(f"{label}, baseline{tag}", args.logs, total_mb, base), flush=True)
+            r = _measure(here, logs, vehicle, out, w)
+            times.append(float(r["seconds"]))  # type: ignore[arg-type]
+            print(_line(f"{label}{', this tree' if args.baseline else ''}{tag}", args.logs,
+                        total_mb, r), flush=True)
+            if r["failed"]:
+                print(json.dumps(r["failures"], indent=1))
+            if args.baseline is not None:
+                ratios.append(float(base["seconds"]) / times[-1])  # type: ignore[arg-type]
+                print(f"  speed-up over the baseline with {label.strip()}: {ratios[-1]:.2f}x",
+                      flush=True)
+        results[w] = statistics.median(times)
+        if len(ratios) > 1:
+            print(f"  median speed-up with {label.strip()} over {len(ratios)} pairs: "
+                  f"{statistics.median(ratios):.2f}x (range {min(ratios):.2f}-"
+                  f"{max(ratios):.2f}x)", flush=True)
     if 1 in results:
         for w, secs in results.items():
             if w != 1:
