@@ -8,6 +8,7 @@ exit status 2; Ctrl-C gives exit status 130. Each command lives in a module of i
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 from typing import Any
@@ -139,6 +140,9 @@ FLAGS: dict[str, str] = {
     "from_dir": "--from",
     "force_limit": "--force-limit",
     "virtual_mass": "--virtual-mass",
+    "load_mass": "--load-mass",
+    "fmt": "--format",
+    "start_ns": "--start-time",
     "datasets": "--datasets",
     "strict": "--strict",
     "allow_prior": "--allow-prior",
@@ -207,5 +211,15 @@ def _os_error(err: OSError) -> str:
 
 
 def entry_point() -> None:
-    """Console-script entry: exit with the status of :func:`main`."""
-    sys.exit(main())
+    """Console-script entry: exit with the status of :func:`main`.
+
+    After Ctrl-C the process ends at once with status 130 (outputs are already cleaned up by
+    then): an interrupt that the interpreter still holds would otherwise end it by the signal
+    itself during shutdown (status -2) instead of the documented 130.
+    """
+    status = main()
+    if status == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(status)

@@ -21,17 +21,15 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.csv as pa_csv
 
 from wrenchid.errors import LogError
-from wrenchid.logs.tabular import (
-    STAND_HEADERLESS,
-    Table,
-    finish_wrenchid,
-    read_stand,
-    read_table,
-    read_wrenchid,
-    split_unit,
-)
+from wrenchid.logs.tabular import read_table
+from wrenchid.logs.tabular.stand import STAND_HEADERLESS, read_stand
+from wrenchid.logs.tabular.table import Table
+from wrenchid.logs.tabular.units import split_unit
+from wrenchid.logs.tabular.wrenchid_layout import finish_wrenchid, read_wrenchid
 from wrenchid.recording import CANONICAL_STREAMS, Issue, ReadOptions, Recording, Series
 
 __all__ = ["read", "read_table_file", "write_csv"]
@@ -45,7 +43,8 @@ def read(path: Path, options: ReadOptions) -> Recording:
 
     Args:
         path: a ``.csv`` / ``.txt`` / ``.tsv`` file, or a directory of ``<stream>.csv`` files.
-        options: read options (``--topic NAME=COLUMN[,COLUMN...][unit]`` picks columns).
+        options: read options (a ``topics`` override ``NAME=COLUMN[,COLUMN...][unit]`` picks
+            columns).
 
     Returns:
         The Recording; ``format`` is ``csv`` for the wrenchid layout and ``rcbenchmark`` for
@@ -145,10 +144,10 @@ def _cells(line: str, sep: str) -> list[str]:
 
 
 def read_table_file(path: Path) -> Table:
-    """Decode one CSV file into a :class:`~wrenchid.logs.tabular.Table`.
+    """Decode one CSV file into a :class:`~wrenchid.logs.tabular.table.Table`.
 
     A file whose first line is all numbers is a headerless stand sweep: it must have the five
-    columns of :data:`~wrenchid.logs.tabular.STAND_HEADERLESS`.
+    columns of :data:`~wrenchid.logs.tabular.stand.STAND_HEADERLESS`.
 
     Raises:
         LogError: empty file, duplicate column names, ragged rows, a headerless file of another
@@ -376,9 +375,6 @@ def write_csv(path: str | Path, streams: Mapping[str, Series], *, wide: bool = T
 def _write_table(path: Path, headers: list[str], columns: list[np.ndarray[Any, Any]]) -> None:
     """Header line, then the rows by pyarrow's CSV writer: shortest round-trip floats, NaN as
     an empty cell, integer stamps as integers."""
-    import pyarrow as pa
-    import pyarrow.csv as pa_csv
-
     arrays = [pa.array(c, from_pandas=True) for c in columns]
     table = pa.table(arrays, names=[f"c{i}" for i in range(len(arrays))])
     with path.open("wb") as fh:
