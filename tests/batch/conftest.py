@@ -1,6 +1,10 @@
 """Fixtures of the batch tests, shared by the whole session: the simulated fleet, its batch on
 the local pool (through the command line, in-process), and a Dask cluster of separate
-processes."""
+processes.
+
+Under pytest-xdist the session fixtures are built once per xdist worker that needs them: the
+tests that use the fleet form one group (``--dist loadgroup`` in pyproject.toml), so that the
+fleet is simulated, batched on the pool and given a cluster once, not once per core."""
 
 from __future__ import annotations
 
@@ -13,6 +17,16 @@ import pytest
 from batchutil import Cluster, CommandRun, Fleet, cluster, fleet_args, make_fleet
 
 from wrenchid.cli import main
+
+HERE = Path(__file__).resolve().parent
+FLEET_GROUP = pytest.mark.xdist_group("batch-fleet")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The tests of this folder that use the fleet run on one xdist worker."""
+    for item in items:
+        if HERE in item.path.parents and "fleet" in getattr(item, "fixturenames", ()):
+            item.add_marker(FLEET_GROUP)
 
 
 @pytest.fixture(scope="session")
