@@ -153,8 +153,11 @@ def bounded(call: Callable[[], T], timeout: float = 120.0) -> T:
 
 def _die_with_parent() -> None:
     """In the child before exec: SIGKILL when the test process dies (Linux), whatever kills
-    it; and a process group of its own, so that its children are stopped with it."""
+    it; a process group of its own, so that its children are stopped with it; and Ctrl-C
+    handled as in a terminal (pytest-xdist's workers ignore SIGINT, and an ignored signal stays
+    ignored across exec: Python would then leave it so)."""
     os.setsid()
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
