@@ -107,12 +107,13 @@ def _links(cache: Path, sources: list[Path], n: int) -> Path:
 
 _CHILD = """
 import json, sys, time
+import wrenchid
 from wrenchid.batch import run_batch
 t0 = time.perf_counter()
 res = run_batch([sys.argv[1]], sys.argv[2], sys.argv[3], jobs=int(sys.argv[4]), force=True)
 secs = time.perf_counter() - t0
-print(json.dumps({"seconds": secs, "ok": res.n_ok, "failed": res.n_failed,
-                  "failures": res.failures.head(3).to_dict("records")}))
+print(json.dumps({"seconds": secs, "tree": wrenchid.__file__, "ok": res.n_ok,
+                  "failed": res.n_failed, "failures": res.failures.head(3).to_dict("records")}))
 """
 
 
@@ -122,11 +123,15 @@ def _measure(src: Path, logs: Path, vehicle: Path, out: Path, workers: int) -> d
     if out.exists():
         shutil.rmtree(out)
     env = {**os.environ, "PYTHONPATH": str(src)}
-    done = subprocess.run([sys.executable, "-c", _CHILD, str(logs), str(vehicle), str(out),
+    # -P: the working directory is not put before PYTHONPATH (run from a checkout, ``-c``
+    # would otherwise import the wrenchid there, whatever ``src`` says)
+    done = subprocess.run([sys.executable, "-P", "-c", _CHILD, str(logs), str(vehicle), str(out),
                            str(workers)], env=env, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise SystemExit(f"batch with {src} failed:\n{done.stderr[-2000:]}")
     result: dict[str, object] = json.loads(done.stdout.strip().splitlines()[-1])
+    if Path(str(result["tree"])).resolve().parents[1] != src.resolve():
+        raise SystemExit(f"the batch meant for {src} imported {result['tree']}")
     return result
 
 

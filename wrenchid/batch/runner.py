@@ -300,6 +300,7 @@ def _make_plans(paths: Sequence[Path], names: Mapping[Path, str], vmap: VehicleM
                 ) -> tuple[list[_Plan], dict[Path, tuple[Vehicle, str]]]:
     """One plan per log, and the vehicles (with their files' SHA-256) they use."""
     vehicles: dict[Path, tuple[Vehicle, str]] = {}
+    keys: dict[Path, str] = {}  # the options key of each vehicle file, computed once
     plans: list[_Plan] = []
     for log in paths:
         vf = vmap.vehicle_for(log)
@@ -308,8 +309,8 @@ def _make_plans(paths: Sequence[Path], names: Mapping[Path, str], vmap: VehicleM
         if vf is not None:
             if vf not in vehicles:
                 vehicles[vf] = (load_vehicle(vf), file_sha256(vf))
-            veh, vsha = vehicles[vf]
-            key = options_key(opts, vsha)
+                keys[vf] = options_key(opts, vehicles[vf][1])
+            veh, key = vehicles[vf][0], keys[vf]
         refused = input_problem(log)
         try:
             sig, size = _signature(log), _size(log)
