@@ -30,7 +30,7 @@ import secrets
 import shutil
 import signal
 import threading
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
@@ -38,9 +38,11 @@ from typing import IO, Any
 
 import numpy as np
 
-from wrenchid.errors import OutputError
+from wrenchid.errors import ConfigError, DataError, OutputError
+from wrenchid.limits import Limits, format_size
 
-__all__ = ["Transaction", "cleanup_live", "dumps", "sweep_stale", "to_jsonable", "write_text"]
+__all__ = ["Transaction", "check_apart", "cleanup_live", "dumps", "loads", "read_json",
+           "sweep_stale", "to_jsonable", "write_text"]
 
 _TMP_RE = re.compile(r"^\.wrenchid-tmp-(\d+)-[0-9a-f]{8}\.")
 
@@ -129,6 +131,32 @@ def _fsync_tree(path: Path) -> None:
         _fsync_file(path)
 
 
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back during the block (on the main thread): a signal that comes
+    is handled when the block ends, so the renames of a commit are all done or none is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+
+    def hold(signum: int, frame: FrameType | None) -> None:
+        pending.append(signum)
+
+    old = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        for signum in dict.fromkeys(pending):
+            handler = old[signal.Signals(signum)]
+            if callable(handler):
+                handler(signum, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(signum)
+
+
 class Transaction:
     """A set of output files (and folders) that appear together or not at all.
 
@@ -171,6 +199,13 @@ class Transaction:
                 self.commit()
             else:
                 self.abort()
+                if isinstance(exc, OSError) and not isinstance(exc, OutputError) \
+                        and exc.filename is None and self._pending:
+                    # a library's write failed (a full disk) without naming the file: it is
+                    # the output being written, the last one reserved
+                    target = self._pending[-1][1]
+                    raise OutputError(f"{target}: cannot write ({exc.strerror or exc})") \
+                        from exc
         finally:
             self._restore_signal()
 
@@ -212,6 +247,12 @@ class Transaction:
     def _reserve(self, t: Path) -> Path:
         if self._closed:
             raise RuntimeError("the transaction is closed")
+        try:
+            os.fspath(t).encode("utf-8")
+        except UnicodeEncodeError as err:
+            byte = os.fsencode(os.fspath(t)[err.start:err.end])
+            raise OutputError(f"{t}: cannot write: the name is not UTF-8 text (byte "
+                              f"0x{byte.hex()}); choose a name in UTF-8") from None
         if any(t == dst for _, dst in self._pending):
             raise ValueError(f"{t}: reserved twice in one transaction")
         self._make_parents(t.parent)
@@ -300,15 +341,16 @@ class Transaction:
             self.abort()
             raise
         done: list[Path] = []
-        for tmp, dst in self._pending:
-            try:
-                self._rename(tmp, dst)
-            except OSError as err:
-                self.abort()
-                raise OutputError(f"{dst}: cannot write ({err.strerror or err})") from None
-            done.append(dst)
-            with _live_lock:
-                _live.discard(tmp)
+        with _signals_held():  # Ctrl-C or SIGTERM now: after the last rename, not between
+            for tmp, dst in self._pending:
+                try:
+                    self._rename(tmp, dst)
+                except OSError as err:
+                    self.abort()
+                    raise OutputError(f"{dst}: cannot write ({err.strerror or err})") from None
+                done.append(dst)
+                with _live_lock:
+                    _live.discard(tmp)
         if self._sync:
             for d in {dst.parent for dst in done}:
                 _fsync_dir(d)
@@ -356,6 +398,43 @@ def cleanup_live() -> None:
         _remove(p)
 
 
+def _inside(a: Path, b: Path) -> bool:
+    return a == b or b in a.parents
+
+
+def check_apart(output: str | os.PathLike[str], inputs: Iterable[str | os.PathLike[str]],
+                param: str, *, directory: bool = True) -> None:
+    """Refuse an output that would change an input: a file output that is an input file; a
+    folder output that is an input, lies inside an input folder (a ROS 2 bag, a folder of CSV
+    files), or holds an input folder. Paths are compared after resolving links.
+
+    Args:
+        output: the output file or folder.
+        inputs: the files and folders the command reads.
+        param: the parameter that names the output (``out_dir``, ``output``), for the message.
+        directory: whether the output is a folder.
+
+    Raises:
+        ConfigError: the output overlaps an input.
+    """
+    out = Path(output).resolve()
+    for item in inputs:
+        src = Path(item).resolve()
+        if not src.exists():
+            continue
+        what = "folder" if src.is_dir() else "file"
+        if out == src:
+            why = f"it is the input {what} {item}"
+        elif directory and src.is_dir() and _inside(out, src):
+            why = f"it lies inside the input folder {item}"
+        elif directory and src.is_dir() and _inside(src, out):
+            why = f"it holds the input folder {item}"
+        else:
+            continue
+        raise ConfigError(f"`{param}` {output}: {why}; writing there would change the input, "
+                          "choose another place", param=param)
+
+
 def write_text(target: str | os.PathLike[str], text: str) -> Path:
     """Write one text file atomically (a transaction of one file); returns the target."""
     with Transaction() as tx:
@@ -391,4 +470,84 @@ def to_jsonable(x: Any) -> Any:
 def dumps(obj: Any, indent: int | None = 2, sort_keys: bool = False) -> str:
     """The JSON text of ``obj`` after :func:`to_jsonable` (strict JSON: no NaN)."""
     return json.dumps(to_jsonable(obj), indent=indent, allow_nan=False, sort_keys=sort_keys)
+
+
+_JSON_ESCAPE = re.compile(rb"\\.", re.DOTALL)
+_JSON_KEEP = bytes(range(256)).translate(None, b'"[]{}')
+"""Every byte but the quotes and brackets (deleted before the depth is counted)."""
+
+
+def _json_depth(data: bytes) -> int:
+    """How deeply the arrays and objects of a JSON text nest (brackets inside strings are not
+    counted): escapes removed, then only quotes and brackets kept, walked in blocks."""
+    marks = np.frombuffer(_JSON_ESCAPE.sub(b"", data).translate(None, delete=_JSON_KEEP),
+                          dtype=np.uint8)
+    depth, deepest, quoted = 0, 0, 0
+    for a in range(0, marks.size, 1 << 22):
+        part = marks[a:a + (1 << 22)]
+        quote = part == 0x22
+        inside = ((np.cumsum(quote, dtype=np.int64) + quoted) % 2).astype(bool) | quote
+        quoted = (quoted + int(quote.sum())) % 2
+        bare = part[~inside]
+        step = (bare == 0x5B).astype(np.int8) + (bare == 0x7B) - (bare == 0x5D) - (bare == 0x7D)
+        if step.size:
+            level = np.cumsum(step, dtype=np.int64) + depth
+            deepest = max(deepest, int(level.max()))
+            depth = int(level[-1])
+    return deepest
+
+
+def loads(text: str | bytes, where: str, *, limits: Limits | None = None) -> Any:
+    """Parse a JSON document that came from a file, within limits: at most
+    :attr:`~wrenchid.limits.Limits.json_bytes` bytes nested at most
+    :attr:`~wrenchid.limits.Limits.json_depth` levels deep (wrenchid's own files nest a few
+    levels; a file nested thousands deep would exhaust the parser's recursion).
+
+    Args:
+        text: the document.
+        where: the file (and place), for messages.
+        limits: default :meth:`~wrenchid.limits.Limits.current`.
+
+    Raises:
+        DataError: invalid JSON, too large, or too deep; the message names ``where``.
+    """
+    lim = limits or Limits.current()
+    data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else bytes(text)
+    if len(data) > lim.json_bytes:
+        raise DataError(f"{where}: {format_size(len(data))} of JSON, more than the "
+                        f"{format_size(lim.json_bytes)} a result file may have ({lim.hint()})")
+    depth = _json_depth(data)
+    if depth > lim.json_depth:
+        raise DataError(f"{where}: JSON nested {depth} levels deep, more than the "
+                        f"{lim.json_depth} a result file may have")
+    try:
+        return json.loads(data)
+    except json.JSONDecodeError as err:
+        raise DataError(f"{where}: line {err.lineno}, column {err.colno}: invalid JSON "
+                        f"({err.msg})") from None
+    except UnicodeDecodeError as err:
+        raise DataError(f"{where}: not UTF-8 text (byte {err.start})") from None
+    except RecursionError:
+        raise DataError(f"{where}: JSON nested too deeply to read") from None
+
+
+def read_json(path: str | os.PathLike[str]) -> Any:
+    """The JSON document of a file, read through :func:`loads` (its size checked first).
+
+    Raises:
+        DataError: an unreadable file, or as :func:`loads`.
+    """
+    p = Path(path)
+    lim = Limits.current()
+    try:
+        if p.exists() and not p.is_file():
+            raise DataError(f"{p}: expected a JSON file, got a folder, pipe or device")
+        if p.stat().st_size > lim.json_bytes:
+            raise DataError(f"{p}: {format_size(p.stat().st_size)} of JSON, more than the "
+                            f"{format_size(lim.json_bytes)} a result file may have "
+                            f"({lim.hint()})")
+        data = p.read_bytes()
+    except OSError as err:
+        raise DataError(f"{p}: cannot read ({err.strerror or err})") from None
+    return loads(data, str(p), limits=lim)
 

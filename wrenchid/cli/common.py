@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Literal
 
 import typer
 
-from wrenchid.cli import cli_text
+from wrenchid.cli import cli_text, printable
 from wrenchid.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -24,9 +24,11 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FrameOpt",
+    "SampleRateOpt",
     "StrictOpt",
     "TopicOpt",
     "VehicleOpt",
+    "echo",
     "parse_numbers",
     "read_options",
     "report_issues",
@@ -55,6 +57,13 @@ StrictOpt = Annotated[
     bool,
     typer.Option(
         "--strict", help="Treat reader warnings (sorted stamps, dropped samples) as errors."
+    ),
+]
+SampleRateOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--rate", help="Sample rate (Hz) of the rows of a tabular log without a time column "
+        "(e.g. 100 for a Bitcraze system-id deck export).", show_default=False,
     ),
 ]
 VehicleOpt = Annotated[
@@ -90,6 +99,12 @@ def parse_numbers(text: str, option: str, sizes: tuple[int, ...], *, positive: b
     return vals
 
 
+def echo(text: str) -> None:
+    """Print a command's output on stdout, its control characters escaped (names and texts
+    from files can carry terminal escape sequences; see :func:`~wrenchid.cli.printable`)."""
+    typer.echo(printable(text, lines=True))
+
+
 def warn(message: str) -> None:
     """One warning line on stderr, the library's parameter names shown as options."""
     sys.stderr.write(f"wrenchid: warning: {cli_text(message)}\n")
@@ -110,6 +125,7 @@ def read_options(
     frame: str = "auto",
     streams: Iterable[str] | None = None,
     strict: bool = False,
+    sample_rate_hz: float | None = None,
 ) -> ReadOptions:
     """ReadOptions from the common command-line options."""
     from wrenchid.recording import ReadOptions
@@ -117,11 +133,15 @@ def read_options(
     if frame not in _FRAMES:
         raise ConfigError(f"--frame: expected one of {', '.join(_FRAMES)}, got {frame!r}")
     f: Literal["auto", "ros", "ned"] = frame  # type: ignore[assignment]
-    return ReadOptions.build(vehicle, topics or (), frame=f, streams=streams, strict=strict)
+    return ReadOptions.build(vehicle, topics or (), frame=f, streams=streams, strict=strict,
+                             sample_rate_hz=sample_rate_hz)
 
 
 def maybe_vehicle(path: Path | None) -> Vehicle | None:
-    """Load a vehicle file when a path is given."""
+    """Load a vehicle file when a path is given (the vehicle module, which needs scipy, is
+    imported only then)."""
+    if path is None:
+        return None
     from wrenchid.vehicle import load_vehicle
 
-    return load_vehicle(path) if path is not None else None
+    return load_vehicle(path)

@@ -12,9 +12,16 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from wrenchid.cli.common import FrameOpt, StrictOpt, TopicOpt, VehicleOpt, warn
+from wrenchid.cli.common import (
+    FrameOpt,
+    SampleRateOpt,
+    StrictOpt,
+    TopicOpt,
+    VehicleOpt,
+    echo,
+    warn,
+)
 from wrenchid.errors import ConfigError
-from wrenchid.vehicle import load_vehicle
 
 if TYPE_CHECKING:
     from wrenchid.identify.api import IdentifyOptions
@@ -151,6 +158,10 @@ def _check_outputs(output: Path, report_data: Path | None, inputs: list[Path]) -
                               "(inputs are never overwritten)")
     if report_data is not None and report_data.exists() and not report_data.is_dir():
         raise ConfigError(f"--report-data: {report_data} exists and is not a directory")
+    if report_data is not None:
+        from wrenchid.fileio import check_apart
+
+        check_apart(report_data, inputs, "report_data")
     if output.is_dir():
         raise ConfigError(f"--output: {output} is a directory; name the vehicle file to "
                           "write (e.g. params.yaml)")
@@ -173,10 +184,12 @@ def register(app: typer.Typer) -> None:
         tare: TareOpt = "auto", inertia: InertiaOpt = "diagonal", hover: HoverOpt = "auto",
         no_cog: NoCogOpt = False, cog_torque: CogTorqueOpt = "gravity",
         compare_by: CompareByOpt = None, strict: StrictOpt = False,
+        rate: SampleRateOpt = None,
     ) -> None:
         """Identify k_T/C_T, k_Q/C_Q, K_q0/K_q1, I_r, inertia and CoG with error bars."""
         from wrenchid.cli import flag_text
         from wrenchid.identify.api import IdentifyOptions, identify
+        from wrenchid.vehicle import load_vehicle
 
         veh = load_vehicle(vehicle)
         _check_outputs(output, report_data, [vehicle, *logs])
@@ -190,7 +203,7 @@ def register(app: typer.Typer) -> None:
             cog_torque=cog_torque,  # type: ignore[arg-type]
             compare_by=compare_by, topics=tuple(topic or ()),
             frame=frame,  # type: ignore[arg-type]
-            strict=strict,
+            strict=strict, sample_rate_hz=rate,
         )
         opts.check()
         result = identify(logs, veh, opts)
@@ -198,6 +211,6 @@ def register(app: typer.Typer) -> None:
             warn(flag_text(w))
         # the vehicle file and the report data: all of them or, on a failure, none
         result.write(output, report_data)
-        typer.echo(format_table(result))
-        typer.echo(f"wrote {output}" + (f" and {report_data}/identify.json" if report_data
+        echo(format_table(result))
+        echo(f"wrote {output}" + (f" and {report_data}/identify.json" if report_data
                                         else ""))

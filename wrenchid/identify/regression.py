@@ -36,7 +36,7 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
+from scipy import fft, stats
 
 from wrenchid.errors import IdentificationError
 
@@ -47,6 +47,7 @@ __all__ = [
     "LinearFit",
     "Loss",
     "RankDeficient",
+    "distinct",
     "effective_dof",
     "fit_linear",
     "integrated_time",
@@ -63,6 +64,20 @@ LOSSES: tuple[str, ...] = ("linear", "huber", "cauchy", "tukey")
 _TUNING = {"huber": 1.345, "cauchy": 2.385, "tukey": 4.685}
 
 _MAX_COND = 1e6  # column-scaled condition number beyond which the design counts as singular
+
+
+def distinct(a: IntArray) -> IntArray:
+    """The sorted distinct values of an integer array: ``np.unique(a)`` by sorting (numpy's
+    hash-table ``unique`` of numpy 2.3 and later takes 20 to 40 times as long on the 10⁵ to 10⁶
+    samples of a flight)."""
+    s = np.sort(np.asarray(a).ravel())
+    if s.size < 2:
+        return s
+    keep = np.empty(s.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    out: IntArray = s[keep]
+    return out
 
 
 @dataclass(frozen=True)
@@ -105,7 +120,7 @@ class Design:
     @property
     def n_samples(self) -> int:
         """Number of distinct time samples."""
-        return int(np.unique(self.sample).size)
+        return int(distinct(self.sample).size)
 
     @classmethod
     def from_blocks(
@@ -345,9 +360,11 @@ def integrated_time(x: FloatArray, max_lag: int | None = None) -> float:
     if n < 8:
         return 1.0
     a = a - a.mean(axis=0)
-    nfft = 1 << math.ceil(math.log2(2 * n))
-    spec = np.fft.rfft(a, nfft, axis=0)
-    acf = np.fft.irfft(spec * np.conj(spec), nfft, axis=0)[:n]
+    # zero-padded to at least 2n - 1 (no wrap-around), at a length the FFT factors well:
+    # a quarter of the time of the next power of two for a flight's 3e5 samples
+    nfft = fft.next_fast_len(2 * n - 1, real=True)
+    spec = fft.rfft(a, nfft, axis=0)
+    acf = fft.irfft(spec * np.conj(spec), nfft, axis=0)[:n]
     var = acf[0]
     good = var > 0
     if not np.any(good):
@@ -484,7 +501,7 @@ def fit_linear(
         raise IdentificationError(f"{context}: non-finite values reached the regression")
     ch = design.channel
     n_ch = len(design.channels)
-    used = np.unique(ch)
+    used = distinct(ch)
     # start: channels normalised by the spread of their measurements
     cw = np.ones(n_ch)
     for c in used:
@@ -516,7 +533,7 @@ def _irls(design: Design, w_row: FloatArray, loss: str, weight_channels: bool,
     X, y = design.X, design.y
     m, p = X.shape
     ch = design.channel
-    used = np.unique(ch)
+    used = distinct(ch)
     robust = np.ones(m)
     theta = np.zeros(p)
     sigma = np.ones(len(design.channels))
@@ -562,7 +579,7 @@ def _finish(design: Design, theta: FloatArray, ainv: FloatArray, cond: float, si
     """Covariances (textbook and batch means) and the LinearFit."""
     X, y = design.X, design.y
     m, p = X.shape
-    used = np.unique(design.channel)
+    used = distinct(design.channel)
     w = w_row * robust
     nu = design.noise
     r = y - X @ theta
@@ -577,8 +594,9 @@ def _finish(design: Design, theta: FloatArray, ainv: FloatArray, cond: float, si
         score_rows = score_rows + w[:, None] * nu * theta
     uniq, inv = np.unique(design.sample, return_inverse=True)
     n_s = uniq.size
-    scores = np.zeros((n_s, p))
-    np.add.at(scores, inv, score_rows)
+    scores = np.empty((n_s, p))
+    for j in range(p):  # the sums of each sample's rows (bincount: a tenth of np.add.at's time)
+        scores[:, j] = np.bincount(inv, weights=score_rows[:, j], minlength=n_s)
     tau = integrated_time(scores[:, : (p if primary is None else primary)])
     warnings: list[str] = []
     if n_blocks is None:
@@ -671,7 +689,7 @@ def quality(design: Design, theta: FloatArray, condition_number: float | None = 
     r = design.y - design.X @ theta
     r2: dict[str, float] = {}
     rms: dict[str, float] = {}
-    for c in np.unique(design.channel):
+    for c in distinct(design.channel):
         sel = design.channel == c
         yc = design.y[sel]
         ss_tot = float(np.sum((yc - yc.mean()) ** 2))

@@ -51,6 +51,7 @@ from wrenchid.frames import (
     world_enu_to_ned,
     world_quat_ros_to_ned,
 )
+from wrenchid.limits import Limits
 from wrenchid.logs.tabular.table import check_rotor_speed
 from wrenchid.logs.ulog_meta import file_issues, utc_offset_ns
 from wrenchid.logs.ulog_meta import metadata as log_metadata
@@ -123,6 +124,9 @@ def _load(path: Path) -> _Log:
         raise LogError(f"{path}: cannot read ({err.strerror})") from None
     if size == 0:
         raise LogError(f"{path}: the file is empty")
+    too_big = Limits.current().check_file(size, 3)
+    if too_big is not None:
+        raise LogError(f"{path}: {too_big}")
     out = io.StringIO()
     raw = io.FileIO(path, "rb")
     fh = _WatchedFile(raw)
@@ -138,6 +142,9 @@ def _load(path: Path) -> _Log:
     log = _Log(path, ulog, printed, fh.short_read_at, size)
     for d in ulog.data_list:
         name = d.name if d.multi_id == 0 else f"{d.name}.{d.multi_id}"
+        if "timestamp" not in d.data:  # a damaged format definition
+            log.printed.append(f"message {name} has no timestamp field; not read")
+            continue
         log.topics[name] = d
     return log
 
