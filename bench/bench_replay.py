@@ -36,7 +36,8 @@ _CHILD = (
     "dt = time.perf_counter() - t0\n"
     "u = resource.getrusage(resource.RUSAGE_SELF)\n"
     "hwm = [int(x.split()[1]) for x in open('/proc/self/status') if x.startswith('VmHWM:')]\n"
-    "print('BENCH', rc, dt, hwm[0] / 1024.0, u.ru_utime + u.ru_stime)\n"
+    "import wrenchid\n"
+    "print('BENCH', rc, dt, hwm[0] / 1024.0, u.ru_utime + u.ru_stime, wrenchid.__file__)\n"
 )
 
 
@@ -48,7 +49,9 @@ def run(tree: Path, args: list[str]) -> tuple[float, float, float]:
     line = next((x for x in res.stdout.splitlines() if x.startswith("BENCH ")), None)
     if line is None or line.split()[1] != "0":
         raise SystemExit(f"wrenchid {' '.join(args)} failed in {tree}:\n{res.stderr[-2000:]}")
-    _, _, dt, mem, cpu = line.split()
+    _, _, dt, mem, cpu, where = line.split(maxsplit=5)
+    if not Path(where).resolve().is_relative_to(tree):
+        raise SystemExit(f"{tree}: the child imported wrenchid from {where}")
     return float(dt), float(mem), float(cpu)
 
 
