@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -31,6 +32,7 @@ from report_data import (
 from wrenchid.cli import main
 from wrenchid.errors import ConfigError, DataError
 from wrenchid.report import build_report, write_report
+from wrenchid.report.assets import SCRIPTS
 
 Build = Callable[..., str]
 
@@ -76,9 +78,28 @@ def test_html_is_valid_and_self_contained(built: dict[str, str]) -> None:
     for key, html in built.items():
         rep = check_html(html)
         assert rep.errors == [], f"{key}: {rep.errors[:10]}"
-        assert rep.tags.get("script", 0) == 1  # the one small inline script
+        # the page's own scripts and the chart library, inlined, and one JSON document per
+        # group of interactive figures
+        data = html.count('<script type="application/json" class="wr-data" id=')
+        assert rep.tags.get("script", 0) == 2 + len(SCRIPTS) + data
+        assert data == {"iss": 0, "replay": 1}.get(key, data)
+        assert key != "all" or data >= 2  # the two replays of the demo
         assert "http://" not in html.replace('xmlns="http://www.w3.org/2000/svg"', "") \
             .replace('xmlns:xlink="http://www.w3.org/1999/xlink"', "")
+
+
+def test_a_static_report_has_no_interactive_figures(synthetic_shared: tuple[Path, str]) -> None:
+    d, interactive = synthetic_shared
+    static = build_report([d], interactive=False)
+    rep = check_html(static)
+    assert rep.errors == []
+    assert rep.tags.get("script", 0) == 1  # the one that opens details for printing
+    assert "wr-data" not in static and 'class="plot live"' not in static
+    assert "uPlot" not in static
+    assert 'class="plot live"' in interactive
+    # the same static figures either way
+    assert re.findall(r"<svg .*?</svg>", static, re.S) == re.findall(r"<svg .*?</svg>",
+                                                                     interactive, re.S)
 
 
 def test_every_figure_is_an_inline_svg(built: dict[str, str]) -> None:

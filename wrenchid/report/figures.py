@@ -27,13 +27,17 @@ from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
+from wrenchid.detect import EVENT_KINDS
 from wrenchid.report.decimate import display_line
-from wrenchid.report.html import esc, figure_html, slug
+from wrenchid.report.html import LiveRef, esc, figure_html, slug
 
 __all__ = [
     "AXIS_COLORS",
     "EVENT_COLORS",
+    "INSTANT_KINDS",
     "STYLE",
+    "event_color",
+    "event_kinds",
     "new_figure",
     "plot_line",
     "shade_events",
@@ -69,14 +73,44 @@ STYLE: dict[str, Any] = {
 AXIS_COLORS = ("#d62728", "#2ca02c", "#1f77b4")
 """Colours of the x, y, z components (red, green, blue, as in the paper's plots)."""
 
-EVENT_COLORS = {
+KIND_COLORS = {
     "collision": "#e45756",
     "contact": "#f58518",
     "wind": "#72b7b2",
     "takeoff": "#4c78a8",
     "landing": "#4c78a8",
 }
-"""Shading colour per event kind."""
+"""Colours of the event kinds the report has always drawn."""
+
+_PALETTE = ("#b279a2", "#9d755d", "#54a24b", "#eeca3b", "#ff9da6", "#79706e", "#439894",
+            "#d67195")
+"""Colours for the other kinds, in the order the detector lists them."""
+
+INSTANT_KINDS = ("takeoff", "landing")
+"""Kinds drawn as a dashed line at their time rather than a shaded span."""
+
+
+def event_color(kind: str) -> str:
+    """The colour of an event kind: its own for the kinds of :data:`KIND_COLORS`, else one of a
+    palette, by the kind's place in :data:`wrenchid.detect.EVENT_KINDS` (a kind the detector
+    does not list: grey)."""
+    if kind in KIND_COLORS:
+        return KIND_COLORS[kind]
+    others = [k for k in EVENT_KINDS if k not in KIND_COLORS]
+    if kind in others:
+        return _PALETTE[others.index(kind) % len(_PALETTE)]
+    return "#bbbbbb"
+
+
+def event_kinds(present: set[str] | None = None) -> list[str]:
+    """The kinds of :data:`wrenchid.detect.EVENT_KINDS` (then any other in ``present``), in that
+    order; only those in ``present`` when given."""
+    kinds = list(EVENT_KINDS) + sorted((present or set()) - set(EVENT_KINDS))
+    return kinds if present is None else [k for k in kinds if k in present]
+
+
+EVENT_COLORS = {k: event_color(k) for k in EVENT_KINDS}
+"""Shading colour per event kind of the detector (see :func:`event_color` for any kind)."""
 
 FIG_WIDTH = 9.6
 """Figure width (inches); the page scales it to the column width."""
@@ -151,12 +185,12 @@ def shade_events(ax: Any, spans: Sequence[tuple[float, float, str]], *,
     """Shade ``(t_start, t_end, kind)`` spans; very short events are widened to ``min_width``.
 
     One collection per kind (not one patch per event), so a long log with hundreds of events
-    draws as fast as a short one; takeoff and landing are dashed vertical lines.
+    draws as fast as a short one; the :data:`INSTANT_KINDS` are dashed vertical lines.
     """
     boxes: dict[str, list[list[tuple[float, float]]]] = {}
     marks: dict[str, list[list[tuple[float, float]]]] = {}
     for a, b, kind in spans:
-        if kind in ("takeoff", "landing"):
+        if kind in INSTANT_KINDS:
             marks.setdefault(kind, []).append([(a, 0.0), (a, 1.0)])
             continue
         if b - a < min_width:
@@ -166,11 +200,11 @@ def shade_events(ax: Any, spans: Sequence[tuple[float, float, str]], *,
     # x in data units, y in axes fraction: the shading spans the axes whatever the y limits
     trans = ax.get_xaxis_transform()
     for kind, polys in boxes.items():
-        ax.add_collection(PolyCollection(polys, facecolors=EVENT_COLORS.get(kind, "#bbbbbb"),
+        ax.add_collection(PolyCollection(polys, facecolors=event_color(kind),
                                          alpha=alpha, linewidths=0, transform=trans,
                                          zorder=0.5), autolim=False)
     for kind, lines in marks.items():
-        ax.add_collection(LineCollection(lines, colors=EVENT_COLORS[kind], linestyles="--",
+        ax.add_collection(LineCollection(lines, colors=event_color(kind), linestyles="--",
                                          linewidths=0.9, transform=trans), autolim=False)
 
 
@@ -181,13 +215,17 @@ class Context:
         max_points: display points per line (None: plot every sample).
         progress: called as ``progress(description, done, total)`` after each figure when set.
         total_figures: expected number of figures (for the progress bar), may be 0.
+        interactive: whether figures get their interactive view (False: static SVG only, no
+            script in the page).
     """
 
     def __init__(self, max_points: int | None = 1600,
-                 progress: Any = None, total_figures: int = 0) -> None:
+                 progress: Any = None, total_figures: int = 0,
+                 interactive: bool = True) -> None:
         self.max_points = max_points
         self.progress = progress
         self.total_figures = total_figures
+        self.interactive = interactive
         self.figures = 0
         self._anchors: set[str] = set()
 
@@ -201,12 +239,15 @@ class Context:
         self._anchors.add(name)
         return name
 
-    def figure(self, fig: Figure, caption: str, label: str | None = None) -> str:
-        """The ``<figure>`` markup of ``fig`` with a numbered caption."""
+    def figure(self, fig: Figure, caption: str, label: str | None = None,
+               live: LiveRef | None = None) -> str:
+        """The ``<figure>`` markup of ``fig`` with a numbered caption; ``live`` names its
+        interactive view (ignored in a static report)."""
         self.figures += 1
         n = self.figures
         svg = to_svg(fig, label or caption, f"f{n}")
         fig.clear()
         if self.progress is not None:
             self.progress(f"figure {n}", n, max(self.total_figures, n))
-        return figure_html(svg, f"Figure {n}. {caption}", f"fig-{n}")
+        return figure_html(svg, f"Figure {n}. {caption}", f"fig-{n}",
+                           live if self.interactive else None)

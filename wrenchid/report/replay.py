@@ -18,28 +18,43 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.patches import Circle, Patch
+from matplotlib.patches import Patch
 from numpy.typing import NDArray
-from scipy.spatial import ConvexHull, QhullError
 
-from wrenchid.estimate import first_order_lowpass
-from wrenchid.outputs import EventsTable, RunRecord
+from wrenchid.outputs import RunRecord
 from wrenchid.report.figures import (
     AXIS_COLORS,
-    EVENT_COLORS,
+    INSTANT_KINDS,
     Context,
+    event_color,
+    event_kinds,
     new_figure,
     plot_line,
     shade_events,
     style,
 )
-from wrenchid.report.html import Block, Num, Section, definition_list, note, table
+from wrenchid.report.html import Block, LiveRef, Num, Section, definition_list, note, table
+from wrenchid.report.hull import hull_figure, view3d_payload
 from wrenchid.report.inputs import ReplayData, finite
+from wrenchid.report.interactive import data_script
+from wrenchid.report.replay_live import FLAG_WORDS, replay_group
+from wrenchid.report.replay_view import (
+    ISOLATED_KINDS,
+    ReplayView,
+    events_frame,
+    replay_view,
+    window,
+)
+
+FloatArray = NDArray[np.float64]
+
+_WRENCH = ("fe_x", "fe_y", "fe_z", "me_x", "me_y", "me_z")
+_XYZ = ("x", "y", "z")
+MAX_ZOOMS = 8
 
 __all__ = [
     "ISOLATED_KINDS",
@@ -53,133 +68,11 @@ __all__ = [
     "truth_errors",
 ]
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-
-ISOLATED_KINDS = ("collision", "contact")
-"""Event kinds that carry a contact point and plane."""
-
-_WRENCH = ("fe_x", "fe_y", "fe_z", "me_x", "me_y", "me_z")
-_XYZ = ("x", "y", "z")
-MAX_ZOOMS = 8
-MAX_LABELLED = 20
-
-
-@dataclass(frozen=True, eq=False)
-class ReplayView:
-    """The arrays of one replay, ready to draw.
-
-    Attributes:
-        t: (n,) time (s from log start).
-        force: (n, 3) f̂_e (N, body FRD).
-        torque: (n, 3) m̂_e (N·m, body FRD).
-        hp: (n, 3) high-pass force, or None.
-        flags: name → (n,) bool for ``cd``, ``cd0``, ``contact`` when present.
-        events: the events table.
-        k_force, k_torque: estimator gains (1/s) from run.json, or None.
-        f_c: (3,) CD thresholds (N), or None; f_k: CD0 threshold (N), or None.
-        truth_t: (m,) truth time on the estimate's clock, or None.
-        truth_wrench: (m, 6) true external wrench passed through the estimator dynamics.
-        truth_raw: (m, 6) true external wrench as simulated (or measured by the F/T sensor).
-        truth_label: ``simulated truth`` or ``F/T sensor``.
-        mass: vehicle mass (kg) from run.json, or None.
-    """
-
-    t: FloatArray
-    force: FloatArray
-    torque: FloatArray
-    hp: FloatArray | None
-    flags: dict[str, BoolArray]
-    events: pd.DataFrame
-    k_force: FloatArray | None
-    k_torque: FloatArray | None
-    f_c: FloatArray | None
-    f_k: float | None
-    truth_t: FloatArray | None
-    truth_wrench: FloatArray | None
-    truth_raw: FloatArray | None
-    mass: float | None
-    truth_label: str = "simulated truth"
-
-    @property
-    def duration(self) -> float:
-        """Length of the estimate (s)."""
-        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
-
-    @property
-    def dt(self) -> float:
-        """Median sample interval (s)."""
-        return float(np.median(np.diff(self.t))) if self.t.size > 1 else 0.0
-
-    def spans(self) -> list[tuple[float, float, str]]:
-        """``(t_start, t_end, kind)`` of every event."""
-        ev = self.events
-        return [(float(a), float(b), str(k)) for a, b, k in
-                zip(ev["t_start"], ev["t_end"], ev["kind"], strict=True)]
-
-
-def events_frame(events: EventsTable, run: RunRecord | None) -> pd.DataFrame:
-    """The events table to show: ``events.csv`` with the ``t_detect`` and the isolation
-    ``flags`` that ``run.json`` records per event (columns added only when recorded)."""
-    frame = events.to_frame()
-    if run is None or not len(frame):
-        return frame
-    t_detect = {e.id: e.t_detect for e in run.events if math.isfinite(e.t_detect)}
-    flags = {e.id: ", ".join(e.isolation.flags) for e in run.events
-             if e.isolation is not None and e.isolation.flags}
-    ids = frame["id"].to_numpy()
-    if t_detect:
-        frame["t_detect"] = [t_detect.get(int(i), np.nan) for i in ids]
-    if flags:
-        frame["flags"] = [flags.get(int(i), "") for i in ids]
-    return frame
-
-
-def _reference(d: ReplayData) -> tuple[FloatArray | None, FloatArray | None, str]:
-    """(time on the estimate's clock, (m, 6) wrench, label) of the reference: the simulated
-    truth, else the F/T sensor's wrench that replay wrote on the estimate's grid."""
-    est, tr = d.estimate, d.truth
-    if tr is not None:
-        if "t_ns" in tr.columns and est.t_ns is not None:
-            t0_est = int(est.t_ns[0]) - round(float(est.t[0]) * 1e9)
-            tt = (tr["t_ns"].to_numpy(dtype=np.int64) - t0_est) / 1e9
-        else:
-            tt = tr["t"].to_numpy(dtype=float)
-        return tt, tr[list(_WRENCH)].to_numpy(dtype=float), "simulated truth"
-    if est.ft is not None:
-        ok = np.all(np.isfinite(est.ft), axis=1)
-        if ok.any():
-            return est.t[ok], est.ft[ok], "F/T sensor"
-    return None, None, "simulated truth"
-
-
-def replay_view(d: ReplayData) -> ReplayView:
-    """Arrays, thresholds, gains and the aligned reference of one replay."""
-    est, run = d.estimate, d.run
-    kf = km = f_c = None
-    f_k = mass = None
-    if run is not None:
-        kf = run.options.gains.k_force
-        km = run.options.gains.k_torque
-        f_c = run.thresholds.f_c if np.all(np.isfinite(run.thresholds.f_c)) else None
-        f_k = finite(run.thresholds.f_k)
-        mass = finite(run.vehicle.mass) if run.vehicle is not None else None
-    truth_t, truth_raw, label = _reference(d)
-    truth_w = truth_raw
-    if truth_t is not None and truth_raw is not None and kf is not None and km is not None \
-            and truth_t.size > 1:
-        dt = float(np.median(np.diff(truth_t)))
-        truth_w = first_order_lowpass(truth_raw, np.concatenate([kf, km]), dt)
-    return ReplayView(est.t, est.force, est.torque, est.hp, est.flags,
-                      events_frame(d.events, run), kf, km, f_c, f_k, truth_t, truth_w,
-                      truth_raw, mass, label)
-
-
 def replay_figure_count(d: ReplayData) -> int:
     """How many figures the block of ``d`` draws (for the progress bar)."""
     n = 3
     kinds = set(d.events.kind)
-    if kinds - {"takeoff", "landing"}:
+    if kinds - set(INSTANT_KINDS):
         n += 1
     if kinds & set(ISOLATED_KINDS):
         n += 1
@@ -194,13 +87,17 @@ def _min_width(v: ReplayView) -> float:
 
 
 def _legend_events(ax: Any, kinds: set[str]) -> None:
-    handles = [Patch(color=EVENT_COLORS[k], alpha=0.35, label=k) for k in
-               ("collision", "contact", "wind") if k in kinds]
+    handles = [Patch(color=event_color(k), alpha=0.35, label=k)
+               for k in event_kinds(kinds - set(INSTANT_KINDS))]
     if handles:
         ax.legend(handles=handles, loc="upper right", ncols=len(handles))
 
 
-def _wrench_figure(ctx: Context, v: ReplayView, which: str, label: str) -> str:
+_INSTANT_LABELS = {"takeoff": "t_t", "landing": "t_l"}
+
+
+def _wrench_figure(ctx: Context, v: ReplayView, which: str, label: str,
+                   live: LiveRef | None) -> str:
     j0 = 0 if which == "force" else 3
     est = v.force if which == "force" else v.torque
     unit = "N" if which == "force" else "N·m"
@@ -220,21 +117,26 @@ def _wrench_figure(ctx: Context, v: ReplayView, which: str, label: str) -> str:
             ax.set_ylabel(f"{sym}̂_e,{_XYZ[j]} ({unit})")
             ax.legend(loc="upper left", fontsize=7)
         for a, _, k in spans:
-            if k in ("takeoff", "landing"):
-                axes[0].annotate("t_t" if k == "takeoff" else "t_l", (a, 1.0),
+            if k in INSTANT_KINDS:
+                axes[0].annotate(_INSTANT_LABELS.get(k, k), (a, 1.0),
                                  xycoords=("data", "axes fraction"), ha="center",
-                                 va="bottom", fontsize=7.5, color=EVENT_COLORS[k])
+                                 va="bottom", fontsize=7.5, color=event_color(k))
         _legend_events(axes[-1], kinds)
         axes[-1].set_xlabel("t (s)")
     what = "force" if which == "force" else "torque"
-    cap = (f"Estimated external {what} (body FRD) over the whole log, events shaded by kind, "
-           "takeoff t_t and landing t_l dashed")
+    cap = f"Estimated external {what} (body FRD) over the whole log"
+    if kinds - set(INSTANT_KINDS):
+        cap += ", events shaded by kind"
+    instants = [f"{k} {_INSTANT_LABELS.get(k, '')}".strip() for k in INSTANT_KINDS
+                if k in kinds]
+    if instants:
+        cap += ", " + " and ".join(instants) + " dashed"
     if v.truth_t is not None:
         cap += f"; the {v.truth_label} through the same first-order dynamics dashed black"
-    return ctx.figure(fig, cap + f" ({label}).")
+    return ctx.figure(fig, cap + f" ({label}).", live=live)
 
 
-def _detection_figure(ctx: Context, v: ReplayView, label: str) -> str:
+def _detection_figure(ctx: Context, v: ReplayView, label: str, live: LiveRef | None) -> str:
     spans = v.spans()
     rows = (3 if v.hp is not None else 0) + 1 + (1 if v.flags else 0)
     with style():
@@ -250,14 +152,14 @@ def _detection_figure(ctx: Context, v: ReplayView, label: str) -> str:
                     for s in (1.0, -1.0):
                         ax.axhline(s * v.f_c[j], color="#444444", linestyle="--",
                                    linewidth=0.8)
-                ax.set_ylabel(f"H(f̂_e,{_XYZ[j]}) (N)")
+                ax.set_ylabel(f"high-pass H(f̂_e,{_XYZ[j]}) (N)", fontsize=7.5)
                 k += 1
         ax = axes[k]
         shade_events(ax, spans, min_width=_min_width(v))
         plot_line(ax, v.t, np.linalg.norm(v.force, axis=1), ctx.max_points, color="#333333")
         if v.f_k is not None:
             ax.axhline(v.f_k, color="#b42318", linestyle="--", linewidth=0.8)
-        ax.set_ylabel("‖f̂_e‖ (N)")
+        ax.set_ylabel("force magnitude ‖f̂_e‖ (N)", fontsize=7.5)
         k += 1
         if v.flags:
             ax = axes[k]
@@ -265,21 +167,26 @@ def _detection_figure(ctx: Context, v: ReplayView, label: str) -> str:
             for i, name in enumerate(names):
                 plot_line(ax, v.t, v.flags[name].astype(float) * 0.8 + 1.1 * i,
                           ctx.max_points, drawstyle="steps-post", color="#1f4e79")
-            ax.set_yticks([1.1 * i + 0.4 for i in range(len(names))], names)
+            ax.set_yticks([1.1 * i + 0.4 for i in range(len(names))],
+                          [FLAG_WORDS.get(n, n) for n in names], fontsize=7)
             ax.set_ylim(-0.2, 1.1 * len(names))
             ax.grid(False)
         axes[-1].set_xlabel("t (s)")
     parts = []
     if v.hp is not None:
-        parts.append("the high-pass force H(f̂_e) of (40) with ±f_c dashed")
-    parts.append("‖f̂_e‖ with the threshold f_k of (41)")
+        thr = " with its thresholds ±f_c dashed" if v.f_c is not None else ""
+        parts.append(f"the high-pass force H(f̂_e) of (40){thr}")
+    thr = " with the threshold f_k of (41) dashed" if v.f_k is not None else ""
+    parts.append(f"the force magnitude ‖f̂_e‖{thr}")
     if v.flags:
-        parts.append("and the binary signals " + ", ".join(v.flags))
-    return ctx.figure(fig, "Collision detection: " + ", ".join(parts) + f" ({label}).")
+        parts.append("and the binary signals: " + ", ".join(FLAG_WORDS.get(n, n)
+                                                             for n in v.flags))
+    return ctx.figure(fig, "Collision detection: " + ", ".join(parts) + f" ({label}).",
+                      live=live)
 
 
 def _zoom_figure(ctx: Context, v: ReplayView, label: str) -> str | None:
-    ev = v.events[~v.events["kind"].astype(str).isin(["takeoff", "landing"])]
+    ev = v.events[~v.events["kind"].astype(str).isin(INSTANT_KINDS)]
     if not len(ev):
         return None
     n_all = len(ev)
@@ -294,11 +201,11 @@ def _zoom_figure(ctx: Context, v: ReplayView, label: str) -> str | None:
         for ax, (_, e) in zip(flat, ev.iterrows(), strict=False):
             a, b = float(e["t_start"]), float(e["t_end"])
             lo, hi = a - 0.3, max(b + 0.5, a + 1.0)
-            ax.axvspan(a, max(b, a + v.dt), color=EVENT_COLORS.get(str(e["kind"]), "#bbb"),
+            ax.axvspan(a, max(b, a + v.dt), color=event_color(str(e["kind"])),
                        alpha=0.22, linewidth=0)
-            sel = _window(v.t, lo, hi)
+            sel = window(v.t, lo, hi)
             if v.truth_t is not None and v.truth_wrench is not None:
-                ts = _window(v.truth_t, lo, hi)
+                ts = window(v.truth_t, lo, hi)
                 for j in range(3):
                     plot_line(ax, v.truth_t[ts], v.truth_wrench[ts, j], ctx.max_points,
                               color="#222222", linestyle="--", linewidth=0.7)
@@ -316,110 +223,6 @@ def _zoom_figure(ctx: Context, v: ReplayView, label: str) -> str | None:
                            "(x red, y green, z blue)"
                            + (f", {v.truth_label} dashed" if v.truth_t is not None else "")
                            + f" ({label}).")
-
-
-def _outline(points2: FloatArray) -> FloatArray:
-    try:
-        h = ConvexHull(points2)
-    except (QhullError, ValueError):
-        return points2
-    idx = [*h.vertices.tolist(), int(h.vertices[0])]
-    out: FloatArray = points2[idx]
-    return out
-
-
-def _event_points(v: ReplayView) -> pd.DataFrame:
-    ev = v.events
-    cols = [f"point_{a}" for a in _XYZ]
-    if not all(c in ev.columns for c in cols):
-        return ev.iloc[0:0]
-    sel = ev["kind"].astype(str).isin(ISOLATED_KINDS)
-    pts = ev[sel]
-    ok = np.all(np.isfinite(pts[cols].to_numpy(dtype=float)), axis=1)
-    return pts[ok]
-
-
-def _window(t: FloatArray, lo: float, hi: float) -> slice:
-    """The samples of the sorted times ``t`` within [lo, hi], as a slice."""
-    return slice(int(np.searchsorted(t, lo, "left")), int(np.searchsorted(t, hi, "right")))
-
-
-def _peak_direction(v: ReplayView, t_start: float, t_end: float) -> FloatArray | None:
-    sel = _window(v.t, t_start, t_end)
-    if sel.stop <= sel.start:
-        return None
-    f = (v.hp if v.hp is not None else v.force)[sel]
-    k = int(np.argmax(np.linalg.norm(f, axis=1)))
-    n = float(np.linalg.norm(f[k]))
-    return f[k] / n if n > 0 else None
-
-
-def _hull_figure(ctx: Context, v: ReplayView, run: RunRecord | None, label: str,
-                 truth_points: Mapping[int, FloatArray]) -> str | None:
-    pts = _event_points(v)
-    if not len(pts):
-        return None
-    veh = run.vehicle if run is not None else None
-    verts = veh.hull if veh is not None else None
-    rotors = [(r.position, finite(r.diameter)) for r in veh.rotors] if veh is not None else []
-    directions = {int(e["id"]): _peak_direction(v, float(e["t_start"]), float(e["t_end"]))
-                  for _, e in pts.iterrows()}
-    views = (("top view (from above)", 1, 0, "y, right (m)", "x, forward (m)", 1.0),
-             ("side view (from the right)", 0, 2, "x, forward (m)", "up = −z (m)", -1.0))
-    with style():
-        fig, axes = new_figure(4.0, 1, 2)
-        span = 0.1
-        for ax, (title, ih, iv, xl, yl, sv) in zip(axes, views, strict=True):
-            if verts is not None:
-                poly = _outline(np.column_stack([verts[:, ih], sv * verts[:, iv]]))
-                ax.fill(poly[:, 0], poly[:, 1], color="#d0d7de", alpha=0.5, linewidth=0)
-                ax.plot(poly[:, 0], poly[:, 1], color="#57606a", linewidth=1.0)
-                span = max(span, float(np.abs(verts).max()))
-            for pos, dia in rotors:
-                if iv == 0 and dia:
-                    ax.add_patch(Circle((pos[ih], sv * pos[iv]), dia / 2, fill=False,
-                                        color="#8c959f", linewidth=0.6, linestyle=":"))
-                ax.plot(pos[ih], sv * pos[iv], "+", color="#8c959f", markersize=4)
-                span = max(span, float(np.abs(pos).max()) + (dia or 0) / 2)
-            xyz = pts[["point_x", "point_y", "point_z"]].to_numpy(dtype=float)
-            for kind in pts["kind"].astype(str).unique():
-                sel = (pts["kind"].astype(str) == kind).to_numpy()
-                ax.scatter(xyz[sel, ih], sv * xyz[sel, iv], s=28,
-                           color=EVENT_COLORS.get(kind, "#333333"), edgecolors="black",
-                           linewidths=0.5, zorder=3, label=kind)
-            for _, e in pts.iterrows():
-                p = np.array([e["point_x"], e["point_y"], e["point_z"]], dtype=float)
-                color = EVENT_COLORS.get(str(e["kind"]), "#333333")
-                # labels and arrows stay out of the layout computation, which they would slow
-                # down, and are left out altogether when there are too many to read
-                if len(pts) <= MAX_LABELLED:
-                    ax.annotate(f"#{int(e['id'])}", (p[ih], sv * p[iv]),
-                                textcoords="offset points", xytext=(4, 4),
-                                fontsize=7.5).set_in_layout(False)
-                d = directions[int(e["id"])]
-                if d is not None and len(pts) <= MAX_LABELLED:
-                    ln = 0.35 * span
-                    ax.annotate("", xy=(p[ih], sv * p[iv]),
-                                xytext=(p[ih] - ln * d[ih], sv * (p[iv] - ln * d[iv])),
-                                arrowprops={"arrowstyle": "->", "color": color, "lw": 1.0}
-                                ).set_in_layout(False)
-                tp = truth_points.get(int(e["id"]))
-                if tp is not None and np.all(np.isfinite(tp)):
-                    ax.plot(tp[ih], sv * tp[iv], "x", color="black", markersize=6)
-            ax.set_aspect("equal", adjustable="box")
-            lim = 1.25 * span
-            ax.set_xlim(-lim, lim)
-            ax.set_ylim(-lim, lim)
-            ax.set_xlabel(xl)
-            ax.set_ylabel(yl)
-            ax.set_title(title)
-    cap = ("Contact points on the vehicle's convex hull (body frame), two orthographic views; "
-           "arrows: direction of the contact force at its peak")
-    if truth_points:
-        cap += "; crosses: true contact points"
-    if verts is None:
-        cap += "; run.json gives no hull, so only the points are drawn"
-    return ctx.figure(fig, cap + f" ({label}).")
 
 
 # ---- tables --------------------------------------------------------------------------------
@@ -451,7 +254,7 @@ def truth_comparison(v: ReplayView, truth: pd.DataFrame | None) -> dict[int, dic
         if str(e["kind"]) not in ISOLATED_KINDS:
             continue
         a, b = float(e["t_start"]), float(e["t_end"])
-        w = _window(tt, a - 0.5, b)
+        w = window(tt, a - 0.5, b)
         onset = np.flatnonzero(touching[w] | pushed[w]) + w.start
         if onset.size == 0:
             continue
@@ -487,8 +290,8 @@ def truth_comparison(v: ReplayView, truth: pd.DataFrame | None) -> dict[int, dic
     return out
 
 
-def _events_table(ctx: Context, v: ReplayView, label: str,
-                  cmp: Mapping[int, Mapping[str, float]]) -> str:
+def _events_table(v: ReplayView, cmp: Mapping[int, Mapping[str, float]],
+                  table_id: str, group: str) -> str:
     ev = v.events
     heads = ["id", "kind", "t_start (s)", "t_end (s)", "duration (s)", "peak ‖f̂_e‖ (N)"]
     has_det = "t_detect" in ev.columns
@@ -502,8 +305,11 @@ def _events_table(ctx: Context, v: ReplayView, label: str,
     if cmp:
         heads += ["true onset (s)", "delay (ms)", "point error (mm)"]
     rows = []
+    attrs = []
     for _, e in ev.iterrows():
         a, b = finite(e["t_start"]), finite(e["t_end"])
+        attrs.append({"id": f"{table_id}-ev{int(e['id'])}", "data-event": str(int(e["id"])),
+                      "data-group": group})
         row: list[Any] = [Num(int(e["id"])), str(e["kind"]), Num(a, 6), Num(b, 6)]
         if has_det:
             row.append(Num(finite(e["t_detect"]), 6))
@@ -526,7 +332,7 @@ def _events_table(ctx: Context, v: ReplayView, label: str,
     if not rows:
         return "<p>No events were detected.</p>"
     return table(heads, rows, caption="Events (events.csv); r_c: contact point in the body "
-                 "frame FRD", table_id=ctx.anchor(f"events-{label}"))
+                 "frame FRD", table_id=table_id, row_attrs=attrs, cls="events")
 
 
 def table_v_rows(v: ReplayView, name: str,
@@ -615,15 +421,13 @@ def _log_name(run: RunRecord | None) -> str:
     return ", ".join(logs) if logs else "–"
 
 
-def _block(ctx: Context, d: ReplayData, v: ReplayView,
-           cmp: Mapping[int, Mapping[str, float]]) -> Block:
-    b = Block(f"Replay: {d.label}", ctx.anchor(f"replay-{d.label}"))
+def _facts(d: ReplayData, v: ReplayView) -> list[tuple[str, Any]]:
     run = d.run
     counts = v.events["kind"].astype(str).value_counts().to_dict() if len(v.events) else {}
     norm = np.linalg.norm(v.force, axis=1)
     method = run.options.estimator if run is not None else None
     tm = run.options.torque_model if run is not None else None
-    facts: list[tuple[str, Any]] = [
+    return [
         ("log", _log_name(run)),
         ("duration (s)", Num(v.duration, 6)),
         ("samples", Num(int(v.t.size))),
@@ -634,18 +438,36 @@ def _block(ctx: Context, d: ReplayData, v: ReplayView,
          else "–"),
         ("K_I,m (1/s)", ", ".join(f"{x:g}" for x in v.k_torque) if v.k_torque is not None
          else "–"),
-        ("f_c (N)", ", ".join(f"{x:.4g}" for x in v.f_c) if v.f_c is not None else "–"),
-        ("f_k (N)", Num(v.f_k, 4)),
+        ("collision thresholds f_c (N)", ", ".join(f"{x:.4g}" for x in v.f_c)
+         if v.f_c is not None else "–"),
+        ("force threshold f_k (N)", Num(v.f_k, 4)),
         ("events", ", ".join(f"{n} {k}" for k, n in sorted(counts.items())) or "none"),
         ("peak ‖f̂_e‖ (N)", Num(float(np.nanmax(norm)) if norm.size else None, 4)),
         ("ground truth", str(d.truth_path) if d.truth_path is not None else
          "F/T sensor of the log" if v.truth_t is not None else "none found"),
     ]
-    b.body.append(definition_list(facts))
+
+
+def _block(ctx: Context, d: ReplayData, v: ReplayView,
+           cmp: Mapping[int, Mapping[str, float]]) -> Block:
+    b = Block(f"Replay: {d.label}", ctx.anchor(f"replay-{d.label}"))
+    run = d.run
+    b.body.append(definition_list(_facts(d, v)))
     for w in d.warnings:
         b.body.append(note(w, "warn"))
-    b.body.append(_wrench_figure(ctx, v, "force", d.label))
-    b.body.append(_wrench_figure(ctx, v, "torque", d.label))
+    events_id = ctx.anchor(f"events-{d.label}")
+    truth_pts = {i: np.array([r.get(f"true_point_{c}", np.nan) for c in _XYZ])
+                 for i, r in cmp.items() if "true_point_x" in r}
+    group = None
+    if ctx.interactive:
+        group = replay_group(b.anchor, v, events_id, view3d_payload(v, run, truth_pts))
+        b.body.append(data_script(group))
+
+    def live(chart: str) -> LiveRef | None:
+        return LiveRef(b.anchor, chart) if group is not None else None
+
+    b.body.append(_wrench_figure(ctx, v, "force", d.label, live("force")))
+    b.body.append(_wrench_figure(ctx, v, "torque", d.label, live("torque")))
     terr = truth_errors(v)
     if terr:
         b.body.append(table(["component", "unit", "RMS error", "largest |reference|",
@@ -653,34 +475,39 @@ def _block(ctx: Context, d: ReplayData, v: ReplayView,
                             caption=f"Estimate against the {v.truth_label} passed through the "
                                     "same first-order estimator dynamics (eq. (11))",
                             table_id=ctx.anchor(f"truth-errors-{d.label}"), row_headers=True))
-    b.body.append(_detection_figure(ctx, v, d.label))
+    b.body.append(_detection_figure(ctx, v, d.label, live("detection")))
     zoom = _zoom_figure(ctx, v, d.label)
     if zoom:
         b.body.append(zoom)
-    b.body.append(_events_table(ctx, v, d.label, cmp))
-    truth_pts = {i: np.array([r.get(f"true_point_{c}", np.nan) for c in _XYZ])
-                 for i, r in cmp.items() if "true_point_x" in r}
-    hull = _hull_figure(ctx, v, run, d.label, truth_pts)
+    b.body.append(_events_table(v, cmp, events_id, b.anchor))
+    hull = hull_figure(ctx, v, run, d.label, truth_pts,
+                       live("view3d") if group is not None and group.view3d else None)
     if hull:
         b.body.append(hull)
     rows = table_v_rows(v, d.label, cmp)
     if rows:
         b.body.append(_table_v(ctx, rows, bool(cmp), f"table-v-{d.label}"))
+    b.body.extend(_bias_and_delays(ctx, run, d.label, cmp))
+    return b
+
+
+def _bias_and_delays(ctx: Context, run: RunRecord | None, label: str,
+                     cmp: Mapping[int, Mapping[str, float]]) -> list[str]:
+    out = ["<h4>Free-flight bias</h4>"]
     brows, src = bias_table(run)
-    b.body.append("<h4>Free-flight bias</h4>")
     if brows:
-        b.body.append(table(["component", "unit", "mean", "std", "95th percentile of |·|"],
-                            brows, caption=f"Free-flight bias of the estimate: {src}",
-                            table_id=ctx.anchor(f"bias-{d.label}"), row_headers=True))
+        out.append(table(["component", "unit", "mean", "std", "95th percentile of |·|"],
+                         brows, caption=f"Free-flight bias of the estimate: {src}",
+                         table_id=ctx.anchor(f"bias-{label}"), row_headers=True))
     else:
-        b.body.append(note(f"Free-flight bias: {src}.", "warn"))
+        out.append(note(f"Free-flight bias: {src}.", "warn"))
     if cmp:
         delays = [r["delay"] for r in cmp.values() if "delay" in r]
         if delays:
-            b.body.append(note(f"Against the simulated truth: {len(cmp)} isolated event(s) "
-                               f"matched, detection delay {1e3 * min(delays):.1f} to "
-                               f"{1e3 * max(delays):.1f} ms.", "info"))
-    return b
+            out.append(note(f"Against the simulated truth: {len(cmp)} isolated event(s) "
+                            f"matched, detection delay {1e3 * min(delays):.1f} to "
+                            f"{1e3 * max(delays):.1f} ms.", "info"))
+    return out
 
 
 def replay_section(ctx: Context, items: Sequence[ReplayData]) -> Section:
