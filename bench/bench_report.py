@@ -1,25 +1,31 @@
-"""Speed of the report's replay figures on a 1-hour 1 kHz estimate, with and without decimation.
+"""Speed and size of the report on a 1-hour 1 kHz replay: the page opening in a browser, and
+the drawing of its figures.
 
-Run: ``.venv/bin/python bench/bench_report.py [--minutes 60] [--rate 1000]``.
+Run: ``.venv/bin/python bench/bench_report.py [--minutes 60] [--rate 1000] [--opens 3]``.
 
-Writes a replay result of the given length into a temporary directory (estimate.parquet with
-noise, 60 collision spikes of one to three samples, gusts, a take-off and a landing;
-events.csv; run.json), then times
+Writes a replay result of the given length into a temporary directory through the writers of
+wrenchid.outputs (estimate.parquet with noise, 60 collision spikes of one to three samples, 20
+gusts, a take-off and a landing; events.csv; run.json), then
 
-- reading it (``load_replay``),
-- the replay section (force, torque, detection, event zooms, hull, tables) with the min/max
-  display decimation (1600 points per line, the report's default),
-- the same section drawing every sample (the baseline, measured in the same run),
-
-and prints both times, their ratio, the page sizes, the machine's core count, and checks that
-the decimated figures keep every peak: for every bin the largest and smallest value of the
-displayed line equal those of the raw signal.
+- builds the report twice from it, interactive (the default) and static (``interactive=False``,
+  the baseline), and prints build times and page sizes;
+- opens each page ``--opens`` times in headless Chromium (a fresh tab each time) and prints the
+  median time from the start of navigation to the last figure drawn: for the interactive page
+  the moment its script has drawn every chart (``wrenchid.tReady``, after the next animation
+  frame), for the static page the first animation frame after the load event; the ratio of the
+  two; and checks the page makes no request but the file itself;
+- unless ``--skip-baseline``: the replay section's static figures with the min/max display
+  decimation and drawing every sample, and their ratio;
+- checks that the decimated figures keep every peak: for every bin the largest and smallest
+  value of the displayed line equal those of the raw signal.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -43,10 +49,18 @@ from wrenchid.outputs import (
     VehicleRecord,
 )
 from wrenchid.replay import ReplayOptions
+from wrenchid.report import build_report
 from wrenchid.report.decimate import display_line, envelope
 from wrenchid.report.figures import Context
 from wrenchid.report.inputs import load_replay
 from wrenchid.report.replay import replay_section
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "report"))
+from cdp import Browser, chromium_path, evaluate  # the tests' DevTools client
+
+DRAWN_JS = """addEventListener('load', () => requestAnimationFrame(() => {
+  window.__loaded = performance.now(); }));"""
+"""Injected before each page: the first animation frame after the load event."""
 
 
 def _run(t: np.ndarray, ev: EventsTable) -> RunRecord:
@@ -147,12 +161,75 @@ def check_peaks(d: Path, max_points: int = 1600) -> tuple[int, int]:
     return checked, bad
 
 
+def open_time(browser: Browser, page: Path) -> tuple[float, int]:
+    """(ms from navigation start to the last figure drawn, requests leaving the file) for one
+    fresh tab of ``page``."""
+    target = browser.send("Target.createTarget", {"url": "about:blank"})["targetId"]
+    s = browser.send("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
+    for domain in ("Page", "Runtime", "Network"):
+        browser.send(f"{domain}.enable", session=s)
+    browser.send("Emulation.setDeviceMetricsOverride",
+                 {"width": 1280, "height": 900, "deviceScaleFactor": 1, "mobile": False},
+                 session=s)
+    browser.send("Page.addScriptToEvaluateOnNewDocument", {"source": DRAWN_JS}, session=s)
+    url = page.resolve().as_uri()
+    browser.send("Page.navigate", {"url": url}, session=s)
+    browser.wait_for(lambda e: e.get("method") == "Page.loadEventFired"
+                     and e.get("sessionId") == s, timeout=120)
+    ms = float(evaluate(browser, s, """new Promise(r => { const w = () => {
+      const live = document.querySelector('script.wr-data');
+      const done = window.__loaded !== undefined && (!live || (window.wrenchid &&
+        (wrenchid.ready || wrenchid.error)));
+      if (!done) { setTimeout(w, 10); return; }
+      if (window.wrenchid && wrenchid.error) { r(-1); return; }
+      r(Math.max(window.__loaded, live ? wrenchid.tReady : 0)); }; w(); })"""))
+    if ms < 0:
+        raise RuntimeError(f"{page}: the interactive figures failed")
+    leaving = [e["params"]["request"]["url"] for e in browser.events
+               if e.get("sessionId") == s and e.get("method") == "Network.requestWillBeSent"
+               and e["params"]["request"]["url"] != url
+               and not e["params"]["request"]["url"].startswith(("data:", "blob:"))]
+    browser.send("Target.closeTarget", {"targetId": target})
+    return ms, len(leaving)
+
+
+def pages(d: Path, tmp: Path, opens: int) -> None:
+    """Build the interactive and the static report of ``d`` and time their opening."""
+    out = {}
+    for name, interactive in (("interactive", True), ("static", False)):
+        t0, c0 = time.perf_counter(), time.process_time()
+        html = build_report([d], title="bench", interactive=interactive)
+        page = tmp / f"{name}.html"
+        page.write_text(html, encoding="utf-8")
+        out[name] = page
+        print(f"{name + ' page:':<18}{time.perf_counter() - t0:7.2f} s wall, "
+              f"{time.process_time() - c0:6.2f} s CPU to build, "
+              f"{page.stat().st_size / 1e6:.2f} MB")
+    exe = chromium_path()
+    if exe is None:
+        print("open:             skipped (no Chromium)")
+        return
+    profile = tmp / "profile"
+    profile.mkdir()
+    with Browser(exe, profile, timeout=120) as browser:
+        times = {}
+        for name, page in out.items():
+            runs = [open_time(browser, page) for _ in range(opens)]
+            times[name] = statistics.median(r[0] for r in runs)
+            print(f"{'open ' + name + ':':<18}{times[name] / 1e3:7.2f} s to the last figure "
+                  f"drawn (median of {opens}; runs {', '.join(f'{r[0] / 1e3:.2f}' for r in runs)}"
+                  f" s), {max(r[1] for r in runs)} requests leaving the file")
+    print(f"{'open ratio:':<18}{times['interactive'] / times['static']:7.2f}x "
+          "(interactive / static)")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--minutes", type=float, default=60.0)
     p.add_argument("--rate", type=float, default=1000.0)
+    p.add_argument("--opens", type=int, default=3, help="page openings to time per page")
     p.add_argument("--skip-baseline", action="store_true",
-                   help="do not draw every sample (the slow baseline)")
+                   help="do not draw the replay section's figures with every sample (slow)")
     a = p.parse_args()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"machine: {os.cpu_count()} cores (load average {load:.1f}); estimate {a.minutes:g} "
@@ -161,26 +238,27 @@ def main() -> None:
         d = Path(tmp) / "replay"
         t0 = time.perf_counter()
         info = write_estimate(d, a.minutes, a.rate)
-        print(f"write:       {time.perf_counter() - t0:7.2f} s for {int(info['n']):,} samples "
-              f"({(d / 'estimate.parquet').stat().st_size / 1e6:.1f} MB parquet)")
+        print(f"write:            {time.perf_counter() - t0:7.2f} s for {int(info['n']):,} "
+              f"samples ({(d / 'estimate.parquet').stat().st_size / 1e6:.1f} MB parquet)")
         t0 = time.perf_counter()
         load_replay(d, "replay")
-        print(f"read:        {time.perf_counter() - t0:7.2f} s")
+        print(f"read:             {time.perf_counter() - t0:7.2f} s")
         # warm-up: fonts, glyph and mathtext caches are built on the first figure
         w = Path(tmp) / "warmup"
         write_estimate(w, 1.0, 100.0)
         section_time(w, 1600)
-        t_dec, c_dec, size_dec, n_fig = section_time(d, 1600)
-        print(f"decimated:   {t_dec:7.2f} s wall, {c_dec:7.2f} s CPU for {n_fig} figures, "
-              f"{size_dec / 1e6:.2f} MB of HTML")
+        pages(d, Path(tmp), a.opens)
         if not a.skip_baseline:
+            t_dec, c_dec, size_dec, n_fig = section_time(d, 1600)
+            print(f"figures decimated:{t_dec:7.2f} s wall, {c_dec:7.2f} s CPU for {n_fig} "
+                  f"static figures, {size_dec / 1e6:.2f} MB of HTML")
             t_raw, c_raw, size_raw, _ = section_time(d, None)
-            print(f"every sample:{t_raw:7.2f} s wall, {c_raw:7.2f} s CPU, "
+            print(f"every sample:     {t_raw:7.2f} s wall, {c_raw:7.2f} s CPU, "
                   f"{size_raw / 1e6:.2f} MB of HTML")
-            print(f"ratio:       {t_raw / t_dec:7.1f}x (wall), {c_raw / c_dec:.1f}x (CPU) faster "
-                  f"with decimation, {size_raw / size_dec:.1f}x smaller")
+            print(f"ratio:            {t_raw / t_dec:7.1f}x (wall), {c_raw / c_dec:.1f}x (CPU) "
+                  f"faster with decimation, {size_raw / size_dec:.1f}x smaller")
         checked, bad = check_peaks(d)
-        print(f"peaks:       {checked} bins of 9 signals checked, {bad} with a displayed "
+        print(f"peaks:            {checked} bins of 9 signals checked, {bad} with a displayed "
               f"extreme different from the raw one")
 
 

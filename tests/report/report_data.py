@@ -12,6 +12,7 @@ import pandas as pd
 from wrenchid.detect import DetectorConfig
 from wrenchid.estimate import BiasReport, EstimatorGains
 from wrenchid.fileio import Transaction
+from wrenchid.identify.api import IdentifyOptions, identify
 from wrenchid.isolate import Contact
 from wrenchid.outputs import (
     ControlRecord,
@@ -27,6 +28,7 @@ from wrenchid.outputs import (
     ThresholdsRecord,
     VehicleRecord,
 )
+from wrenchid.vehicle import vehicle_from_dict
 
 SYN_RATE = 200.0
 SYN_T0_NS = 1_600_000_000_000_000_000
@@ -131,6 +133,33 @@ def write_synthetic_replay(tmp_path: Path) -> Path:
         truth[f"plane_n{a}"] = np.where(touching, nv, np.nan)
         truth[f"plane_p{a}"] = np.where(touching, (SYN_WALL_X, 0.0, 0.0)[j], np.nan)
     truth.to_parquet(log_dir / "truth.parquet", index=False)
+    return out
+
+
+ROTOR_K_T = 9.2e-6
+"""Thrust constant of the made-up thrust-stand rotor, N/(rad/s)²."""
+
+
+def write_rotor_stand(tmp_path: Path) -> Path:
+    """The ``--report-data`` folder of a rotor-stand identification of one rotor on a thrust
+    stand (a 40 s speed sweep written as an RCbenchmark-style CSV, T = k_T ω², Q = k_Q ω²)."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 40, 0.01)
+    w = 300 + 500 * (0.5 - 0.5 * np.cos(2 * np.pi * t / 8.0))
+    thrust = ROTOR_K_T * w**2 + rng.normal(0, 0.02, t.size)
+    torque = 1.34e-7 * w**2 + rng.normal(0, 0.002, t.size)
+    rpm = w * 60 / (2 * np.pi)
+    lines = ["Time (s),ESC signal (µs),Torque (N·m),Thrust (N),Motor Optical Speed (RPM)"]
+    lines += [f"{a:.3f},1500,{q:.6f},{f:.5f},{r:.1f}"
+              for a, q, f, r in zip(t, torque, thrust, rpm, strict=True)]
+    csv = tmp_path / "stand.csv"
+    csv.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    vehicle = vehicle_from_dict({
+        "name": "stand", "mass": 0.1, "inertia": [1e-4, 1e-4, 1e-4],
+        "rotors": [{"position": [0, 0, 0], "axis": [0, 0, -1], "spin": 1, "group": "main",
+                    "diameter": 0.254}], "propulsion": {"main": {}}}, source="stand")
+    out = tmp_path / "rotor_stand"
+    identify([csv], vehicle, IdentifyOptions()).write_report_data(out)
     return out
 
 

@@ -20,6 +20,7 @@ import pandas as pd
 import pytest
 from htmlcheck import Cell, check_html, parse_tables, section_ids
 from report_data import (
+    ROTOR_K_T,
     SYN_DETECT,
     SYN_EST_NORMAL,
     SYN_EST_PLANE,
@@ -27,6 +28,7 @@ from report_data import (
     SYN_POINT,
     SYN_TRUE_ONSET,
     SYN_WALL_X,
+    write_rotor_stand,
 )
 
 from wrenchid.cli import main
@@ -88,15 +90,19 @@ def test_html_is_valid_and_self_contained(built: dict[str, str]) -> None:
             .replace('xmlns:xlink="http://www.w3.org/1999/xlink"', "")
 
 
-def test_a_static_report_has_no_interactive_figures(synthetic_shared: tuple[Path, str]) -> None:
+def test_a_static_report_has_no_interactive_figures(synthetic_shared: tuple[Path, str],
+                                                    tmp_path: Path) -> None:
     d, interactive = synthetic_shared
-    static = build_report([d], interactive=False)
+    out = tmp_path / "static.html"
+    assert main(["report", str(d), "-o", str(out), "--static"]) == 0
+    static = out.read_text(encoding="utf-8")
     rep = check_html(static)
     assert rep.errors == []
     assert rep.tags.get("script", 0) == 1  # the one that opens details for printing
     assert "wr-data" not in static and 'class="plot live"' not in static
     assert "uPlot" not in static
     assert 'class="plot live"' in interactive
+    assert "uPlot 1.6.32 (MIT licence)" in interactive  # provenance names what is inlined
     # the same static figures either way
     assert re.findall(r"<svg .*?</svg>", static, re.S) == re.findall(r"<svg .*?</svg>",
                                                                      interactive, re.S)
@@ -473,3 +479,31 @@ def test_table_iv_leaves_out_rejected_values(tmp_path: Path) -> None:
     _, rows = table_iv([d])
     shown = {r[1]: r[2].value for r in rows}
     assert shown == {"k_T": 3.7e-8, "C_t": 0.11, "𝓘,xx": 2.9e-5}
+
+
+def _figures(html: str) -> list[tuple[str, str]]:
+    """(inline SVG, caption) of every figure."""
+    return re.findall(r'<figure id="fig-\d+"[^>]*>(<svg .*?</svg>).*?<figcaption>(.*?)'
+                      r"</figcaption>", html, re.S)
+
+
+def _dashed(svg: str) -> int:
+    return svg.count("stroke-dasharray")
+
+
+def test_thrust_figure_captions_name_only_the_lines_drawn(tmp_path: Path,
+                                                          built: dict[str, str]) -> None:
+    """The dashed fitted lines of the thrust-against-ω² figure are what its caption says:
+    one line T = k_T ω² for a rotor on a thrust stand, one per coaxial group on the F/T stand
+    (each line is drawn twice in the SVG: in the axes and as its legend sample)."""
+    html = build_report([write_rotor_stand(tmp_path)])
+    svg, cap = next(f for f in _figures(html) if "against the squared rotor speed" in f[1])
+    assert "dashed: the fitted line T = k_T ω²" in cap and "group" not in cap
+    assert _dashed(svg) == 2
+    _, rows = _table(html, "params-")
+    k_t = next(r for r in rows if r[0].text == "propulsion.main.k_t")[1].number
+    assert k_t == pytest.approx(ROTOR_K_T, rel=0.01)
+    svg, cap = next(f for f in _figures(built["identify"])
+                    if "against the sum of squared rotor speeds" in f[1])
+    assert "dashed: T = k_T Σω² with each group" in cap
+    assert _dashed(svg) == 4

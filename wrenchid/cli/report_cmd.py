@@ -53,9 +53,14 @@ def register(app: typer.Typer) -> None:
         title: Annotated[
             str, typer.Option("--title", help="Title of the report.")
         ] = "wrenchid report",
+        static: Annotated[
+            bool, typer.Option("--static", help="Static figures only (inline SVG, no script): "
+                               "no zoom, cursors, event links or 3D view.")
+        ] = False,
     ) -> None:
-        """Write one self-contained HTML report (inline figures, no network) of the results in
-        DIR...: identification, replay, ISS and provenance sections for what they contain."""
+        """Write one self-contained HTML report (inline figures and scripts, no network) of
+        the results in DIR...: identification, replay, ISS and provenance sections for what
+        they contain, with interactive time series and 3D contact views."""
         from wrenchid.report import (
             check_output,
             load_inputs,
@@ -67,7 +72,7 @@ def register(app: typer.Typer) -> None:
         check_output(output)
         with progress_bar() as progress:
             inputs = load_inputs(dirs, progress)
-            html = render_report(inputs, title, progress)
+            html = render_report(inputs, title, progress, interactive=not static)
             path = write_html(html, output)
         for line in summary_lines(inputs):
             typer.echo(line)

@@ -28,8 +28,10 @@ import pandas as pd
 
 from wrenchid.report.decimate import display_line
 from wrenchid.report.figures import AXIS_COLORS, Context, new_figure, plot_line, style
-from wrenchid.report.html import Block, Num, Section, definition_list, esc, note, table
+from wrenchid.report.html import Block, LiveRef, Num, Section, definition_list, esc, note, table
+from wrenchid.report.identify_live import fastest_change, stand_group
 from wrenchid.report.inputs import IdentifyData, finite
+from wrenchid.report.interactive import Group, data_script
 
 __all__ = [
     "PARAMETER_HEADERS",
@@ -263,11 +265,11 @@ def _thrust_vs_speed(ctx: Context, frame: pd.DataFrame, params: Sequence[Mapping
         ax.scatter(w2[idx], model[idx], s=2, color="black", alpha=0.5, linewidths=0,
                    rasterized=True, label="model")
         xs = np.linspace(0.0, float(np.nanmax(w2)) if w2.size else 1.0, 50)
-        for g, k in kts:
-            if k is not None:
-                ax.plot(xs, k * xs, linewidth=1.0, linestyle="--",
-                        label=f"k_T,{g} Σω² ({k:.4g})")
         one = len(wcols) == 1
+        drawn = [(g, k) for g, k in kts if k is not None]
+        for g, k in drawn:
+            ax.plot(xs, k * xs, linewidth=1.0, linestyle="--",
+                    label=f"k_T,{g} {'ω²' if one else 'Σω²'} ({k:.4g})")
         ax.set_xlabel("ω² ((rad/s)²)" if one else "Σ ω_i² ((rad/s)²)")
         ax.set_ylabel("thrust (N)")
         ax.set_title("Thrust against ω²" if one else "Thrust against Σω²")
@@ -285,9 +287,15 @@ def _thrust_vs_speed(ctx: Context, frame: pd.DataFrame, params: Sequence[Mapping
             ax.set_title("Torque against ω²")
             ax.legend(loc="upper left", markerscale=3, fontsize=7)
     what = "thrust and torque" if torque_ch else "thrust"
-    return ctx.figure(fig, f"{title}: {what} against the sum of squared rotor speeds with the "
-                           "fitted model (dashed: each group's k_T if every rotor were of that "
-                           "group).")
+    speeds = "the squared rotor speed" if one else "the sum of squared rotor speeds"
+    cap = f"{title}: {what} against {speeds}, measured and predicted by the fitted model"
+    if drawn and one:
+        cap += "; dashed: the fitted line T = k_T ω²"
+    elif len(drawn) == 1:
+        cap += f"; dashed: T = k_T Σω² with the k_T of group {drawn[0][0]}"
+    elif drawn:
+        cap += "; dashed: T = k_T Σω² with each group's k_T, as if every rotor were of that group"
+    return ctx.figure(fig, cap + ".")
 
 
 def _time_axis(frame: pd.DataFrame, rows: np.ndarray | None = None
@@ -397,12 +405,14 @@ def _holdout(ctx: Context, frame: pd.DataFrame, channels: Sequence[str], fit: Ma
                            "samples predicting the held-out block.")
 
 
-def _wrench_fig14(ctx: Context, frame: pd.DataFrame, label: str) -> str:
+def _wrench_fig14(ctx: Context, frame: pd.DataFrame, label: str,
+                  live: LiveRef | None = None) -> str:
     comps = [c for c in ("fe_x", "fe_y", "fe_z", "me_x", "me_y", "me_z")
              if f"{c}_sensor" in frame and f"{c}_model" in frame]
     t = frame["t"].to_numpy(dtype=float)
     wcols = _speed_columns(frame)
     rows = len(comps) + (1 if wcols else 0)
+    commands = False
     with style():
         fig, axes = new_figure(1.2 * rows + 0.6, rows, 1, sharex=True)
         axes = np.atleast_1d(axes)
@@ -413,6 +423,7 @@ def _wrench_fig14(ctx: Context, frame: pd.DataFrame, label: str) -> str:
             plot_line(ax, t, frame[f"{c}_model"].to_numpy(dtype=float), ctx.max_points,
                       color=AXIS_COLORS[j], linewidth=0.9, label="model, measured speeds")
             if f"{c}_command" in frame and c in ("me_x", "me_y"):
+                commands = True
                 plot_line(ax, t, frame[f"{c}_command"].to_numpy(dtype=float), ctx.max_points,
                           color="#2ca02c", linewidth=0.8, linestyle="--",
                           label="commanded torque")
@@ -428,13 +439,18 @@ def _wrench_fig14(ctx: Context, frame: pd.DataFrame, label: str) -> str:
                           linestyle="-" if i % 2 == 0 else "--")
             ax.set_ylabel("ω_i (rad/s)", fontsize=7.5)
         axes[-1].set_xlabel("t (s)")
-    return ctx.figure(fig, "External wrench on the F/T stand (Fig. 14): the sensor's wrench "
-                           "against −τ from the measured rotor speeds through the identified "
-                           "model (τ_e = −τ on a fixed vehicle), commanded torques dashed "
-                           f"green, rotor speeds at the bottom ({label}).")
+    cap = ("External wrench on the F/T stand (Fig. 14): the sensor's wrench against −τ from the "
+           "measured rotor speeds through the identified model (τ_e = −τ on a fixed vehicle)")
+    if commands:
+        cap += ", commanded torques dashed green"
+    if wcols:
+        cap += ", rotor speeds at the bottom"
+        cap += " (every other rotor dashed)" if len(wcols) > 1 else ""
+    return ctx.figure(fig, cap + f" ({label}).", live=live)
 
 
-def _yaw_fig15(ctx: Context, frame: pd.DataFrame, label: str) -> tuple[str, list[list[Any]]]:
+def _yaw_fig15(ctx: Context, frame: pd.DataFrame, label: str,
+               live: LiveRef | None = None) -> tuple[str, list[list[Any]]]:
     t = frame["t"].to_numpy(dtype=float)
     sensor = frame["me_z_sensor"].to_numpy(dtype=float)
     models = [(c, lab) for c, lab in (("me_z_speed", "speed ω² only"),
@@ -451,10 +467,8 @@ def _yaw_fig15(ctx: Context, frame: pd.DataFrame, label: str) -> tuple[str, list
         mx = float(np.max(np.abs(err[ok]))) if ok.any() else None
         rows.append([lab, Num(rms, 4), Num(mx, 4)])
     # zoom on the fastest change of the sensor's yaw torque
-    d = np.abs(np.gradient(sensor, t)) if t.size > 2 else np.zeros(t.size)
-    d[~used] = 0.0
-    k = int(np.nanargmax(d)) if d.size else 0
-    lo, hi = t[k] - 1.0, t[k] + 2.0
+    lo, hi = fastest_change(t, sensor, used)
+    t_k = lo + 1.0
     styles = {"me_z_speed": ("#d62728", "-"), "me_z_speed_accel": ("#1f77b4", "-"),
               "me_z_current": ("#2ca02c", "--")}
     with style():
@@ -470,11 +484,11 @@ def _yaw_fig15(ctx: Context, frame: pd.DataFrame, label: str) -> tuple[str, list
             ax.set_ylabel("m_e,z (N·m)")
             ax.set_xlabel("t (s)")
         axes[0].set_title("whole run")
-        axes[1].set_title(f"zoom on the fastest change, t = {t[k]:.2f} s")
+        axes[1].set_title(f"zoom on the fastest change, t = {t_k:.2f} s")
         axes[0].legend(loc="upper right", ncols=2, fontsize=7)
     html = ctx.figure(fig, "External yaw torque from three propulsion models (Fig. 15): motor "
-                           "speed only, speed and rotor acceleration, and motor current, "
-                           f"against the F/T sensor ({label}).")
+                           "speed only, speed and rotor acceleration, and motor current "
+                           f"(dashed), against the F/T sensor ({label}).", live=live)
     return html, rows
 
 
@@ -521,6 +535,64 @@ def _file_table(ctx: Context, frame: pd.DataFrame, mode: str, label: str) -> str
                  "are flagged as outliers", table_id=ctx.anchor(f"files-{label}-{mode}"))
 
 
+def _fit_figures(ctx: Context, d: IdentifyData, params: Sequence[Mapping[str, Any]],
+                 fits: Mapping[str, Any]) -> list[str]:
+    """The figures of the fits with parameters: the main fit in full; later fits (e.g. the
+    motor-current model) share most channels with it, so only their residuals are drawn."""
+    out: list[str] = []
+    primary = list(dict.fromkeys(str(p.get("fit")) for p in params))
+    first = True
+    for name in primary:
+        f = fits.get(name)
+        if not isinstance(f, Mapping) or not f.get("table"):
+            continue
+        frame = d.tables.get(str(f["table"]))
+        if frame is None or "t" not in frame:
+            continue
+        channels = fit_channels(f, frame)
+        if not channels:
+            continue
+        title = f"{name} ({d.label})"
+        if first:
+            thr = _thrust_vs_speed(ctx, frame, params, name, title)
+            out += [thr] if thr else []
+            out.append(_measured_vs_predicted(ctx, frame, channels, f, title))
+            out.append(_residuals(ctx, frame, channels, title))
+            hold = _holdout(ctx, frame, channels, f, title)
+            out += [hold] if hold else []
+            first = False
+        else:
+            out.append(_residuals(ctx, frame, channels, title))
+    return out
+
+
+def _stand_figures(ctx: Context, d: IdentifyData, m: Mapping[str, Any], anchor: str) -> list[str]:
+    """Figs. 14 and 15 of a stand run (and their interactive data), with the yaw-model table."""
+    out: list[str] = []
+    tables = m.get("tables") or {}
+    wr = d.tables.get(str(tables.get("wrench", "")))
+    yaw = d.tables.get(str(tables.get("yaw_models", "")))
+    group = stand_group(anchor, wr, yaw, _speed_columns(wr) if wr is not None else []) \
+        if ctx.interactive else None
+    if group is not None:
+        out.append(data_script(group))
+
+    def live(chart: str, g: Group | None = group) -> LiveRef | None:
+        return LiveRef(g.key, chart) if g is not None and chart in g.charts else None
+
+    if wr is not None and "t" in wr:
+        out.append(_wrench_fig14(ctx, wr, d.label, live("wrench")))
+    if yaw is not None and "t" in yaw and "me_z_sensor" in yaw:
+        fig, rows = _yaw_fig15(ctx, yaw, d.label, live("yaw"))
+        out.append(fig)
+        out.append(table(["yaw-torque model", "RMS error (N·m)", "largest error (N·m)"],
+                         rows, caption="Yaw-torque models against the F/T sensor, motors "
+                                       "running",
+                         table_id=ctx.anchor(f"yaw-{d.label}-{m.get('mode')}"),
+                         row_headers=True))
+    return out
+
+
 def _mode_blocks(ctx: Context, d: IdentifyData) -> list[Block]:
     blocks = []
     for m in d.manifest.get("modes", []):
@@ -553,46 +625,8 @@ def _mode_blocks(ctx: Context, d: IdentifyData) -> list[Block]:
             if f.get("model"):
                 b.body.append(f"<p class=\"lead\"><b>{esc(name)}</b>: "
                               f"<code>{esc(f['model'])}</code></p>")
-        primary = list(dict.fromkeys(str(p.get("fit")) for p in params))
-        first = True
-        for name in primary:
-            f = fits.get(name)
-            if not isinstance(f, Mapping) or not f.get("table"):
-                continue
-            frame = d.tables.get(str(f["table"]))
-            if frame is None or "t" not in frame:
-                continue
-            channels = fit_channels(f, frame)
-            if not channels:
-                continue
-            title = f"{name} ({d.label})"
-            if first:
-                # the main fit in full; later fits (e.g. the motor-current model) share most
-                # channels with it, so only their residuals are drawn
-                thr = _thrust_vs_speed(ctx, frame, params, name, title)
-                if thr:
-                    b.body.append(thr)
-                b.body.append(_measured_vs_predicted(ctx, frame, channels, f, title))
-                b.body.append(_residuals(ctx, frame, channels, title))
-                hold = _holdout(ctx, frame, channels, f, title)
-                if hold:
-                    b.body.append(hold)
-                first = False
-            else:
-                b.body.append(_residuals(ctx, frame, channels, title))
-        tables = m.get("tables") or {}
-        wr = d.tables.get(str(tables.get("wrench", "")))
-        if wr is not None and "t" in wr:
-            b.body.append(_wrench_fig14(ctx, wr, d.label))
-        yaw = d.tables.get(str(tables.get("yaw_models", "")))
-        if yaw is not None and "t" in yaw and "me_z_sensor" in yaw:
-            fig, rows = _yaw_fig15(ctx, yaw, d.label)
-            b.body.append(fig)
-            b.body.append(table(["yaw-torque model", "RMS error (N·m)", "largest error (N·m)"],
-                                rows, caption="Yaw-torque models against the F/T sensor, "
-                                              "motors running",
-                                table_id=ctx.anchor(f"yaw-{d.label}-{mode}"),
-                                row_headers=True))
+        b.body.extend(_fit_figures(ctx, d, params, fits))
+        b.body.extend(_stand_figures(ctx, d, m, b.anchor))
         ft = d.file_tables.get(mode)
         if ft is not None and len(ft):
             b.body.append(_file_table(ctx, ft, mode, d.label))

@@ -11,7 +11,8 @@ document in the page holding
 * ``flags``: binary signals as lists of ``[t_first, t_last]`` runs;
 * ``events``: id, kind, time span and the id of the event's row in the events table;
 * ``kinds``: the colour of each event kind, and whether it is an instant (a line, not a span);
-* ``charts``: per figure, its panels (y label, lines, threshold lines, flag rows);
+* ``charts``: per figure, its panels (y label, lines, threshold lines, flag rows) and preset
+  time ranges;
 * ``view3d``: the hull, rotors and contact points of the 3D view, when the block has one.
 
 Figures of one group share their cursor and their time range (zooming one zooms all).
@@ -127,9 +128,13 @@ class Group:
         self.flags[name] = {"label": label, "dt": dt,
                             "runs": [[float(a), float(b)] for a, b in runs]}
 
-    def add_chart(self, name: str, panels: Sequence[Panel], markers: bool = True) -> LiveRef:
-        """A figure of stacked panels; ``markers``: event markers above its first panel."""
-        self.charts[name] = {"panels": [p.to_dict() for p in panels], "markers": markers}
+    def add_chart(self, name: str, panels: Sequence[Panel], markers: bool = True,
+                  presets: Sequence[tuple[str, float, float]] = ()) -> LiveRef:
+        """A figure of stacked panels; ``markers``: event markers above its first panel;
+        ``presets``: ``(label, t0, t1)`` time ranges offered as buttons."""
+        self.charts[name] = {"panels": [p.to_dict() for p in panels], "markers": markers,
+                             "presets": [{"label": lab, "range": [float(a), float(b)]}
+                                         for lab, a, b in presets]}
         return LiveRef(self.key, name)
 
     def payload(self) -> dict[str, Any]:

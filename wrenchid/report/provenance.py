@@ -15,6 +15,7 @@ from typing import Any
 
 from wrenchid.digest import file_sha256
 from wrenchid.outputs import InputRecord, RunRecord
+from wrenchid.report.assets import VENDORED
 from wrenchid.report.figures import Context
 from wrenchid.report.html import Block, Cell, Num, Raw, Section, definition_list, esc, table
 from wrenchid.report.inputs import FleetData, IdentifyData, IssData, ReplayData, ReportInputs
@@ -222,6 +223,9 @@ def provenance_section(ctx: Context, inputs: ReportInputs, title: str) -> Sectio
         ("generated", generated_at()),
         ("arguments", " ".join(str(r) for r in inputs.roots)),
         ("built with", ", ".join(f"{k} {v}" for k, v in versions.items())),
+        ("inlined in the page", ", ".join(f"{v.name} {v.version} ({v.licence} licence)"
+                                          for v in VENDORED) if ctx.interactive
+         else "no script library (static figures)"),
         ("platform", f"{platform.system()} {platform.machine()}, "
                      f"{os.cpu_count() or '?'} cores, {sys.implementation.name}"),
     ]))

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from wrenchid.report.figures import AXIS_COLORS, INSTANT_KINDS, event_color, event_kinds
 from wrenchid.report.interactive import Group, Line, Panel
 from wrenchid.report.replay_view import ReplayView
-from wrenchid.report.series import display_indices, intervals, thin_intervals, window_indices
+from wrenchid.report.series import display_indices, intervals, thin_intervals
 
 __all__ = [
     "EVENT_PADS",
@@ -45,7 +45,7 @@ FULL_MAX = 20_000
 OVERVIEW_BINS = 1200
 """Bins of the whole-log min/max envelope of a longer log."""
 
-FULL_RATE_BUDGET = 120_000
+FULL_RATE_BUDGET = 80_000
 """Most samples kept at the full rate around events, per replay."""
 
 EVENT_PADS: tuple[tuple[float, float], ...] = ((0.5, math.inf), (0.5, 1.0), (0.25, 0.5),
@@ -78,6 +78,20 @@ def _windows(spans: Sequence[tuple[float, float]], pad: float, part: float
     return out
 
 
+def _count(t: FloatArray, windows: Sequence[tuple[float, float]]) -> int:
+    """Samples of the sorted times ``t`` inside the union of ``windows``."""
+    merged: list[list[float]] = []
+    for a, b in sorted(windows):
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    if not merged:
+        return 0
+    lo, hi = np.array(merged).T
+    return int(np.sum(np.searchsorted(t, hi, "right") - np.searchsorted(t, lo, "left")))
+
+
 def event_windows(t: FloatArray, events: pd.DataFrame, budget: int = FULL_RATE_BUDGET
                   ) -> tuple[list[tuple[float, float]], str]:
     """The time windows kept at the full rate, and a sentence saying which they are."""
@@ -87,7 +101,7 @@ def event_windows(t: FloatArray, events: pd.DataFrame, budget: int = FULL_RATE_B
                                                    strict=True)]
     for pad, part in EVENT_PADS:
         wins = _windows(spans, pad, part)
-        if window_indices(t, wins).size <= budget:
+        if _count(t, wins) <= budget:
             if math.isinf(part):
                 return wins, f"every sample within {pad:g} s of each event"
             return wins, (f"every sample within {pad:g} s of each event's start and end "
@@ -95,10 +109,11 @@ def event_windows(t: FloatArray, events: pd.DataFrame, budget: int = FULL_RATE_B
     pad, part = EVENT_PADS[-1]
     order = np.argsort(-events["peak_force"].to_numpy(dtype=float), kind="stable")
     wins = []
-    kept = 0
+    kept = total = 0
     for i in order.tolist():
         more = _windows([spans[i]], pad, part)
-        if window_indices(t, wins + more).size > budget:
+        total += _count(t, more)  # overlaps counted twice: never over the budget
+        if total > budget:
             break
         wins += more
         kept += 1
@@ -122,7 +137,7 @@ def _tables(g: Group, v: ReplayView) -> None:
     g.add_table("est", v.t, cols, idx)
     g.add_norm("fe_norm", "est", ["fe_x", "fe_y", "fe_z"])
     if idx.size < v.t.size:
-        g.note = (f"Every sample is not in the page: {idx.size:,} of {v.t.size:,}, the "
+        g.note = (f"Not every sample is in the page: {idx.size:,} of {v.t.size:,}, the "
                   f"smallest and largest of each of {OVERVIEW_BINS} stretches of the log "
                   f"and {how}.")
     if v.truth_t is not None and v.truth_wrench is not None:

@@ -12,26 +12,34 @@
 (function () {
   'use strict';
 
-  var W = window.wrenchid = {groups: {}, ready: false, tReady: null, decode: decode};
+  var W = window.wrenchid = {groups: {}, ready: false, tReady: null, decode: decode,
+                             timings: {start: performance.now(), data: 0, charts: 0}};
   var AXIS = 64;          // y-axis width (px), the same in every panel so the plots line up
   var MIN_MARK = 8;       // narrowest event marker (px)
 
-  /* The values of one channel written by wrenchid.report.series.encode (null: missing). */
+  /* The values of one channel written by wrenchid.report.series.encode (null: missing):
+   * comma-separated integer differences in units of q, "d*k" for d repeated k times, an empty
+   * field for a missing value. Scanned character by character (no substrings). */
   function decode(enc) {
-    var n = enc.n, q = enc.q, out = new Array(n), i = 0, acc = 0;
+    var s = enc.d, n = enc.n, q = enc.q, out = new Array(n), i = 0, acc = 0, L = s.length;
+    var p = 0, c, v, r, neg;
     if (n === 0) { return out; }
-    var parts = enc.d.split(',');
-    for (var j = 0; j < parts.length; j++) {
-      var p = parts[j];
-      if (p === '') { out[i++] = null; continue; }
-      var star = p.indexOf('*');
-      if (star < 0) {
-        acc += +p;
-        out[i++] = acc * q;
-      } else {
-        var d = +p.slice(0, star), r = +p.slice(star + 1);
-        for (var k = 0; k < r; k++) { acc += d; out[i++] = acc * q; }
+    while (p <= L) {
+      c = p < L ? s.charCodeAt(p) : 44;
+      if (c === 44) { out[i++] = null; p++; continue; }
+      neg = c === 45;
+      if (neg) { p++; }
+      v = 0;
+      while (p < L && (c = s.charCodeAt(p)) >= 48 && c <= 57) { v = v * 10 + c - 48; p++; }
+      if (neg) { v = -v; }
+      r = 1;
+      if (p < L && s.charCodeAt(p) === 42) {
+        p++;
+        r = 0;
+        while (p < L && (c = s.charCodeAt(p)) >= 48 && c <= 57) { r = r * 10 + c - 48; p++; }
       }
+      for (var k = 0; k < r; k++) { acc += v; out[i++] = acc * q; }
+      p++;
     }
     if (i !== n) { throw new Error('wrenchid: expected ' + n + ' values, got ' + i); }
     return out;
@@ -403,27 +411,34 @@
   function placeMarkers(f) {
     var u = f.rail;
     if (!u) { return; }
-    var w = u.over.clientWidth;
+    var w = u.bbox.width / (window.devicePixelRatio || 1);   // no layout read
     f.markers.forEach(function (m) {
       var x0 = u.valToPos(m.ev.t0, 'x'), x1 = u.valToPos(m.ev.t1, 'x');
-      var width = Math.max(x1 - x0, MIN_MARK), left = x1 - x0 < MIN_MARK ? (x0 + x1 - MIN_MARK) / 2 : x0;
-      var shown = left + width >= 0 && left <= w;
-      m.el.style.display = shown ? '' : 'none';
-      m.el.style.left = left + 'px';
-      m.el.style.width = width + 'px';
-      m.el.classList.toggle('narrow', width < 22);
+      var narrow = x1 - x0 < MIN_MARK, width = narrow ? MIN_MARK : x1 - x0;
+      var left = narrow ? (x0 + x1 - MIN_MARK) / 2 : x0, shown = left + width >= 0 && left <= w;
+      var st = m.el.style;
+      if (!shown) { if (st.display !== 'none') { st.display = 'none'; } return; }
+      st.display = '';
+      st.left = left.toFixed(1) + 'px';
+      st.width = width.toFixed(1) + 'px';
+      if (m.narrow !== width < 22) { m.narrow = width < 22; m.el.classList.toggle('narrow', m.narrow); }
     });
   }
 
   /* ---- a figure -------------------------------------------------------------------------- */
 
-  function toolbar(g, f) {
+  function toolbar(g, f, spec) {
     var bar = el('div', 'wr-bar');
     bar.append(button('\u2212', 'zoom out (\u2212)', function () { g.zoom(2); }),
                button('+', 'zoom in (+)', function () { g.zoom(0.5); }),
                button('\u25c0', 'earlier (\u2190)', function () { g.pan(-0.25); }),
                button('\u25b6', 'later (\u2192)', function () { g.pan(0.25); }),
                button('whole log', 'the whole log (0)', function () { g.reset(); }));
+    (spec.presets || []).forEach(function (p) {
+      bar.appendChild(button(p.label, 'show ' + p.label, function () {
+        g.setRange(p.range[0], p.range[1]);
+      }));
+    });
     f.readout = el('span', 'wr-range');
     bar.appendChild(f.readout);
     var legend = el('span', 'wr-kinds');
@@ -455,8 +470,8 @@
     box.tabIndex = 0;
     box.setAttribute('aria-label', 'interactive figure: drag to zoom, arrow keys to move');
     box.addEventListener('keydown', function (e) { keys(g, e); });
-    box.appendChild(toolbar(g, f));
-    var width = Math.max(320, box.clientWidth);
+    box.appendChild(toolbar(g, f, spec));
+    var width = W.width || Math.max(320, box.clientWidth);
     spec.panels.forEach(function (panel, i) {
       var holder = el('div', 'wr-panel');
       box.appendChild(holder);
@@ -469,8 +484,9 @@
       g.charts.push(u);
     });
     var hint = el('p', 'wr-hint', 'Drag to zoom, double-click for the whole log, Shift + drag ' +
-                  'or Shift + wheel to move, Ctrl + wheel to zoom; the markers above lead to ' +
-                  'the events table, and a row of the table back to its time.');
+                  'or Shift + wheel to move, Ctrl + wheel to zoom' + (g.events.length ?
+                  '; the markers above lead to the events table, and a row of the table back ' +
+                  'to its time.' : '.'));
     box.appendChild(hint);
     if (g.doc.note) { box.appendChild(el('p', 'wr-note', g.doc.note)); }
     g.figures.push(f);
@@ -478,7 +494,9 @@
 
   function buildView3d(g, fig) {
     var box = fig.querySelector('.iplot');
-    g.view3d = new window.wrenchid3d.View(box, g.doc.view3d, function (id) { g.showEvent(id, false); });
+    g.view3d = new window.wrenchid3d.View(box, g.doc.view3d, function (id) {
+      g.showEvent(id, false);
+    }, W.width);
   }
 
   function linkRows(g) {
@@ -499,13 +517,17 @@
         f.panels.forEach(function (u) { u.setSize({width: w, height: u.height}); });
         placeMarkers(f);
       });
-      if (g.view3d) { g.view3d.draw(); }
+      if (g.view3d) { g.view3d.width = g.view3d.root.clientWidth; g.view3d.draw(); }
     });
   }
 
   function init() {
+    var first = document.querySelector('figure.live .iplot');
+    W.width = first ? Math.max(320, first.clientWidth) : 0;  // one layout, before any chart
     document.querySelectorAll('script.wr-data').forEach(function (s) {
-      var doc = JSON.parse(s.textContent), g = new Group(doc);
+      var t0 = performance.now(), doc = JSON.parse(s.textContent), g = new Group(doc);
+      var t1 = performance.now();
+      W.timings.data += t1 - t0;
       W.groups[g.key] = g;
       document.querySelectorAll('figure.live[data-group="' + g.key + '"]').forEach(function (fig) {
         var name = fig.dataset.chart;
@@ -513,10 +535,13 @@
       });
       g.figures.forEach(function (f) { showRange(f); });
       linkRows(g);
+      W.timings.charts += performance.now() - t1;
     });
     var timer = null;
     window.addEventListener('resize', function () { clearTimeout(timer); timer = setTimeout(resize, 150); });
+    var t2 = performance.now();
     requestAnimationFrame(function () {
+      W.timings.frame = performance.now() - t2;
       W.ready = true;
       W.tReady = performance.now();
       document.documentElement.dataset.wrReady = '1';

@@ -53,8 +53,11 @@
     '3D': [2.36, 0.52], top: [0, Math.PI / 2], side: [Math.PI / 2, 0], front: [Math.PI, 0]
   };
 
-  function View(root, data, onSelect) {
+  /* The view of data in root, width px wide (given, so that building it forces no layout);
+   * onSelect(id) is called when the reader picks an event here. */
+  function View(root, data, onSelect, width) {
     this.root = root;
+    this.width = width || 0;
     this.data = data;
     this.onSelect = onSelect;
     this.az = VIEWS['3D'][0];
@@ -292,7 +295,8 @@
 
   View.prototype.draw = function () {
     var c = this.canvas, dpr = window.devicePixelRatio || 1;
-    var w = Math.max(200, this.root.clientWidth), h = Math.round(Math.min(460, 0.62 * w));
+    var w = Math.max(200, this.width || this.root.clientWidth);
+    var h = Math.round(Math.min(460, 0.62 * w));
     c.style.width = w + 'px';
     c.style.height = h + 'px';
     c.width = Math.round(w * dpr);
