@@ -130,9 +130,10 @@ def write_estimate(d: Path, minutes: float, rate: float, seed: int = 1) -> dict[
 
 
 def section_time(d: Path, max_points: int | None) -> tuple[float, float, int, int]:
-    """(wall s, CPU s, HTML bytes, figures) of the replay section of ``d``."""
+    """(wall s, CPU s, HTML bytes, figures) of the replay section of ``d``, static figures only
+    (the decimation of the SVG figures)."""
     data = load_replay(d, d.name)
-    ctx = Context(max_points=max_points)
+    ctx = Context(max_points=max_points, interactive=False)
     t0, c0 = time.perf_counter(), time.process_time()
     sec = replay_section(ctx, [data])
     html = sec.html()

@@ -25,9 +25,9 @@ from wrenchid.iss import (
     check_iss,
 )
 
-ROOT = Path(__file__).resolve().parents[2]
-DEMO_ISS = ROOT / "reports" / "demo" / "iss" / "iss.json"
-"""An ``iss.json`` written before the file had a ``format_version`` (its table left out)."""
+DEMO_ISS = Path(__file__).parent / "data" / "v1" / "iss.json"
+"""The demo's ``iss.json`` as committed before the file had a ``format_version`` (its sweep
+table left out)."""
 
 
 def _json(path: Path) -> dict[str, Any]:

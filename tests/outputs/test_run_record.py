@@ -20,7 +20,8 @@ from wrenchid.replay import ReplayResult, run_replay
 from wrenchid.vehicle import load_vehicle
 
 ROOT = Path(__file__).resolve().parents[2]
-DEMO_RUNS = sorted((ROOT / "reports" / "demo").glob("replay_*/run.json"))
+DEMO_RUNS = sorted((Path(__file__).parent / "data" / "v1").glob("replay_*/run.json"))
+"""run.json files of the demo as they were committed before format_version existed."""
 TAKEOFF = ROOT / "datasets" / "takeoff_landing"
 
 
@@ -65,7 +66,7 @@ def test_round_trip_is_exact(out_dir: Path, replayed: ReplayResult) -> None:
 
 @pytest.mark.parametrize("path", DEMO_RUNS, ids=[p.parent.name for p in DEMO_RUNS])
 def test_files_of_version_1_read(path: Path) -> None:
-    """The committed demo outputs were written before format_version existed."""
+    """The demo outputs as committed before format_version existed (kept under data/v1)."""
     raw = json.loads(path.read_text())
     assert "format_version" not in raw
     rec = RunRecord.read(path)

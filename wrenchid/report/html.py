@@ -109,12 +109,14 @@ def _data_value(value: float | int | None) -> str | None:
 
 
 _DOT = re.compile(r"(?<=[A-Za-z0-9_])\.(?=[A-Za-z_])")
+_LONG_NAME = re.compile(r"[A-Za-z0-9_.]{16,}")
 
 
 def breakable(text: str) -> str:
-    """``text`` escaped, with a line-break opportunity (``<wbr>``) after each dot inside a
-    dotted name (``propulsion.upper.k_t``), so narrow columns wrap there, not past the page."""
-    return _DOT.sub(".<wbr>", esc(text))
+    """``text`` escaped, with a line-break opportunity (``<wbr>``) after each dot inside a long
+    dotted name (16 characters or more, e.g. ``propulsion.upper.k_t``; paths and short names
+    are left alone), so narrow columns wrap there, not past the page."""
+    return _LONG_NAME.sub(lambda m: _DOT.sub(".<wbr>", m.group(0)), esc(text))
 
 
 def cell_html(cell: Cell, tag: str = "td") -> str:

@@ -95,9 +95,14 @@
       Object.keys(tab.series).forEach(function (sn) { decoded[sn] = decode(tab.series[sn]); });
       Object.keys(doc.derived).forEach(function (dn) {
         var der = doc.derived[dn];
-        if (der.table === tn) { decoded[dn] = norm(der.norm.map(function (p) { return decoded[p]; })); }
+        if (der.table === tn) {
+          decoded[dn] = norm(der.norm.map(function (p) { return decoded[p]; }));
+        }
       });
-      Object.keys(decoded).forEach(function (sn) { names.push(tn + ':' + sn); cols.push(decoded[sn]); });
+      Object.keys(decoded).forEach(function (sn) {
+        names.push(tn + ':' + sn);
+        cols.push(decoded[sn]);
+      });
       tables.push(cols);
     });
     var joined = tables.length === 1 ? tables[0] : uPlot.join(tables);
@@ -288,23 +293,30 @@
 
   /* ---- one panel ------------------------------------------------------------------------- */
 
+  function blank(u, vals) { return vals.map(function () { return ''; }); }
+
   function panelOptions(g, panel, last, width) {
-    var series = [{label: 't (s)', value: function (u, v) { return v === null || v === undefined ? '\u2013' : v.toFixed(4); }}];
+    var series = [{label: 't (s)', value: function (u, v) {
+      return v === null || v === undefined ? '\u2013' : v.toFixed(4);
+    }}];
     panel.lines.forEach(function (ln) {
       series.push({label: ln.label, stroke: ln.color, width: ln.width,
                    dash: ln.dash.length ? ln.dash : undefined, points: {show: false},
                    value: function (u, v) { return fmt(v); }});
     });
-    if (panel.flags.length) { series.push({label: '', stroke: 'transparent', points: {show: false}}); }
+    if (panel.flags.length) {
+      series.push({label: '', stroke: 'transparent', points: {show: false}});
+    }
     var xAxis = {size: last ? 36 : 10, label: last ? 't (s)' : undefined, labelSize: last ? 16 : 0,
                  grid: {stroke: '#e6e9ed', width: 1}, ticks: {stroke: '#d0d7de', width: 1}};
-    if (!last) { xAxis.values = function (u, vals) { return vals.map(function () { return ''; }); }; }
+    if (!last) { xAxis.values = blank; }
     var yAxis = {size: AXIS, label: panel.ylabel, labelSize: 16, labelFont: '12px sans-serif',
                  font: '11px sans-serif', grid: {stroke: '#e6e9ed', width: 1},
                  ticks: {stroke: '#d0d7de', width: 1}};
-    if (panel.flags.length) { yAxis.values = function (u, vals) { return vals.map(function () { return ''; }); }; }
+    if (panel.flags.length) { yAxis.values = blank; }
     return {
-      width: width, height: (panel.flags.length ? 26 * panel.flags.length + 30 : 140) + (last ? 36 : 0),
+      width: width,
+      height: (panel.flags.length ? 26 * panel.flags.length + 30 : 140) + (last ? 36 : 0),
       series: series, legend: {show: panel.lines.length > 0, live: true},
       scales: {x: {time: false}, y: {range: yRange(panel)}},
       axes: [xAxis, yAxis],
@@ -314,7 +326,10 @@
       select: {show: true},
       hooks: {
         drawAxes: [function (u) { shadeEvents(g, u); }],
-        draw: [function (u) { drawHlines(panel, u); if (panel.flags.length) { drawFlags(g, panel, u); } }],
+        draw: [function (u) {
+          drawHlines(panel, u);
+          if (panel.flags.length) { drawFlags(g, panel, u); }
+        }],
         setSelect: [function (u) { onSelect(g, u); }],
         setScale: [function (u, key) { if (key === 'x') { markersOf(g, u); } }],
         setSize: [function (u) { markersOf(g, u); }]
@@ -366,8 +381,11 @@
       document.addEventListener('mouseup', up);
     }, true);
     over.addEventListener('click', function (e) {
-      if (!down || Math.abs(e.clientX - down[0]) > 3 || Math.abs(e.clientY - down[1]) > 3) { return; }
-      var t = u.posToVal(e.offsetX, 'x'), tol = 4 * (u.scales.x.max - u.scales.x.min) / over.clientWidth;
+      if (!down || Math.abs(e.clientX - down[0]) > 3 || Math.abs(e.clientY - down[1]) > 3) {
+        return;
+      }
+      var t = u.posToVal(e.offsetX, 'x');
+      var tol = 4 * (u.scales.x.max - u.scales.x.min) / over.clientWidth;
       var hit = g.events.filter(function (ev) { return t >= ev.t0 - tol && t <= ev.t1 + tol; });
       if (hit.length) { g.showRow(hit[0].id); }
     });
@@ -421,7 +439,10 @@
       st.display = '';
       st.left = left.toFixed(1) + 'px';
       st.width = width.toFixed(1) + 'px';
-      if (m.narrow !== width < 22) { m.narrow = width < 22; m.el.classList.toggle('narrow', m.narrow); }
+      if (m.narrow !== width < 22) {
+        m.narrow = width < 22;
+        m.el.classList.toggle('narrow', m.narrow);
+      }
     });
   }
 
@@ -505,7 +526,9 @@
       tr.title = 'show this event in the figures';
       var go = function () { g.showEvent(+tr.dataset.event, true); };
       tr.addEventListener('click', go);
-      tr.addEventListener('keydown', function (e) { if (e.key === 'Enter') { e.preventDefault(); go(); } });
+      tr.addEventListener('keydown', function (e) {
+        if (e.key === 'Enter') { e.preventDefault(); go(); }
+      });
     });
   }
 
@@ -531,14 +554,21 @@
       W.groups[g.key] = g;
       document.querySelectorAll('figure.live[data-group="' + g.key + '"]').forEach(function (fig) {
         var name = fig.dataset.chart;
-        if (name === 'view3d' && doc.view3d) { buildView3d(g, fig); } else if (doc.charts[name]) { buildChart(g, fig, doc.charts[name]); }
+        if (name === 'view3d' && doc.view3d) {
+          buildView3d(g, fig);
+        } else if (doc.charts[name]) {
+          buildChart(g, fig, doc.charts[name]);
+        }
       });
       g.figures.forEach(function (f) { showRange(f); });
       linkRows(g);
       W.timings.charts += performance.now() - t1;
     });
     var timer = null;
-    window.addEventListener('resize', function () { clearTimeout(timer); timer = setTimeout(resize, 150); });
+    window.addEventListener('resize', function () {
+      clearTimeout(timer);
+      timer = setTimeout(resize, 150);
+    });
     var t2 = performance.now();
     requestAnimationFrame(function () {
       W.timings.frame = performance.now() - t2;

@@ -161,10 +161,12 @@
   /* The display list: {depth, draw(ctx, P)} items, P mapping a body point to canvas pixels. */
   View.prototype.items = function () {
     var d = this.data, out = [], self = this;
-    d.faces.forEach(function (f) { out.push(polygon(f.v, 'rgba(140,150,160,0.30)', '#57606a', f.n)); });
+    d.faces.forEach(function (f) { out.push(polygon(f.v, null, '#57606a', f.n)); });
     d.rotors.forEach(function (r) { if (r.r > 0) { out.push(disc(r.p, r.r)); } });
     [[[1, 0, 0], '#d62728', 'x'], [[0, 1, 0], '#2ca02c', 'y'], [[0, 0, 1], '#1f77b4', 'z']]
-      .forEach(function (a) { out.push(segment([0, 0, 0], add([0, 0, 0], a[0], 0.5 * d.span), a[1], [], a[2])); });
+      .forEach(function (a) {
+        out.push(segment([0, 0, 0], add([0, 0, 0], a[0], 0.5 * d.span), a[1], [], a[2]));
+      });
     d.events.forEach(function (e) {
       if (e.id !== self.selected) { out.push(dotItem(e.point, 3, e.color)); }
     });
@@ -200,11 +202,19 @@
     return s / pts.length;
   }
 
+  /* A closed path through the projected points. */
+  function path(ctx, pts, P) {
+    ctx.beginPath();
+    pts.forEach(function (p, i) {
+      var q = P(p);
+      if (i) { ctx.lineTo(q[0], q[1]); } else { ctx.moveTo(q[0], q[1]); }
+    });
+    ctx.closePath();
+  }
+
   function polygon(pts, fill, stroke, normal) {
     return {pts: pts, draw: function (ctx, P, view) {
-      ctx.beginPath();
-      pts.forEach(function (p, i) { var q = P(p); if (i) { ctx.lineTo(q[0], q[1]); } else { ctx.moveTo(q[0], q[1]); } });
-      ctx.closePath();
+      path(ctx, pts, P);
       if (normal) {
         var lit = 0.10 + 0.25 * Math.abs(dot(toDisplay(normal), basis(view.az, view.el).c));
         ctx.fillStyle = 'rgba(120,132,145,' + lit.toFixed(3) + ')';
@@ -223,9 +233,7 @@
       pts.push([p[0] + r * Math.cos(a), p[1] + r * Math.sin(a), p[2]]);
     }
     return {pts: pts, draw: function (ctx, P) {
-      ctx.beginPath();
-      pts.forEach(function (q, i) { var s = P(q); if (i) { ctx.lineTo(s[0], s[1]); } else { ctx.moveTo(s[0], s[1]); } });
-      ctx.closePath();
+      path(ctx, pts, P);
       ctx.setLineDash([3, 3]);
       ctx.strokeStyle = '#8c959f';
       ctx.stroke();
@@ -244,7 +252,11 @@
       ctx.lineWidth = 1.5;
       ctx.stroke();
       ctx.setLineDash([]);
-      if (label) { ctx.fillStyle = color; ctx.font = '12px sans-serif'; ctx.fillText(label, t[0] + 3, t[1] - 3); }
+      if (label) {
+        ctx.fillStyle = color;
+        ctx.font = '12px sans-serif';
+        ctx.fillText(label, t[0] + 3, t[1] - 3);
+      }
     }};
   }
 
@@ -305,7 +317,10 @@
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     ctx.clearRect(0, 0, w, h);
     var s = this.zoom * Math.min(w, h) / (2.8 * this.data.span);
-    var P = function (p) { var q = project(self.az, self.el, p); return [w / 2 + s * q[0], h / 2 - s * q[1], q[2]]; };
+    var P = function (p) {
+      var q = project(self.az, self.el, p);
+      return [w / 2 + s * q[0], h / 2 - s * q[1], q[2]];
+    };
     var items = this.items();
     items.forEach(function (it) { it.depth = depthOf(it.pts, P); });
     items.sort(function (a, b) { return a.depth - b.depth; });
