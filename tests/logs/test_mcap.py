@@ -29,8 +29,8 @@ from wrenchid.cli import main
 from wrenchid.errors import LogError, StreamMissing
 from wrenchid.frames import transform_wrench, world_quat_ros_to_ned
 from wrenchid.logs import open_log
-from wrenchid.logs.mcap import raw_messages
 from wrenchid.logs.ros_schemas import schema_text
+from wrenchid.logs.wire.mcap import raw_messages
 from wrenchid.recording import ReadOptions
 from wrenchid.vehicle import FtSensor
 
@@ -404,7 +404,7 @@ def test_two_imus_are_ambiguous_not_fatal(tmp_path):
     assert rec.ambiguous == {"imu": ("/imu0", "/imu1")}
     assert {t.topic: t.candidates for t in rec.topics} == {"/imu0": ("imu",), "/imu1": ("imu",)}
     with pytest.raises(StreamMissing, match=r"several topics could provide it \(/imu0, /imu1\); "
-                                            r"choose one with --topic imu=TOPIC"):
+                                            r"choose one with `topics` imu=TOPIC"):
         rec.stream("imu")
     assert [i.kind for i in rec.issues] == ["ambiguous"]
     rec = open_log(path, ReadOptions.build(topic_args=["imu=/imu1"]))

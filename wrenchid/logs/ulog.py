@@ -2,14 +2,14 @@
 
 ULog data are already in the paper's frames (world NED, body FRD; ``vehicle_attitude.q`` is
 (w, x, y, z) body FRD -> NED) and SI units, so they are taken as they are unless
-``--frame ros`` forces a REP-103 conversion. Stamps are ``timestamp_sample`` where a message has
+``frame="ros"`` forces a REP-103 conversion. Stamps are ``timestamp_sample`` where a message has
 it, else ``timestamp`` (µs since boot), converted to ns. When a GPS message
 (``vehicle_gps_position``, else ``sensor_gps``) has a UTC time, every stamp is moved onto UTC
 by the median ``time_utc_usec − timestamp`` (``metadata["clock"] == "utc"``, the offset in
 ``metadata["utc_offset_ns"]``); otherwise stamps stay on the boot clock (``"boot"``), unless they
 are absolute already (after 2000, as in PX4 SITL logs: ``"utc"`` without an offset).
 
-Canonical streams and their messages (instance 0 unless chosen with ``--topic``):
+Canonical streams and their messages (instance 0 unless chosen with ``topics``):
 
 =================  ==========================================================================
 imu                ``sensor_combined`` (``accelerometer_m_s2``, ``gyro_rad``); else
@@ -24,6 +24,7 @@ actuator_command   ``actuator_motors.control`` (normalised); else ``actuator_out
 esc_signal         ``actuator_outputs`` motor channels in µs, for PWM outputs
 voltage            ``battery_status.voltage_v``
 landed (raw)       ``vehicle_land_detected`` (landed, maybe_landed, ground_contact as 0/1)
+hover_throttle     ``hover_thrust_estimate.hover_thrust`` (raw; valid samples, unit ``1``)
 =================  ==========================================================================
 
 Multi-instance messages are named ``name`` (instance 0) and ``name.N`` (instance N).
@@ -34,7 +35,6 @@ from __future__ import annotations
 import contextlib
 import io
 import re
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -42,10 +42,18 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from pyulog import ULog
 
 from wrenchid.errors import LogError
-from wrenchid.frames import body_flu_to_frd, world_enu_to_ned, world_quat_ros_to_ned
-from wrenchid.logs.tabular import check_rotor_speed
+from wrenchid.frames import (
+    body_flu_to_frd,
+    quat_rotate,
+    world_enu_to_ned,
+    world_quat_ros_to_ned,
+)
+from wrenchid.logs.tabular.table import check_rotor_speed
+from wrenchid.logs.ulog_meta import file_issues, utc_offset_ns
+from wrenchid.logs.ulog_meta import metadata as log_metadata
 from wrenchid.recording import (
     CANONICAL_STREAMS,
     EPOCH_2000_NS,
@@ -109,8 +117,6 @@ class _Log:
 
 
 def _load(path: Path) -> _Log:
-    from pyulog import ULog
-
     try:
         size = path.stat().st_size
     except OSError as err:
@@ -170,8 +176,8 @@ class _Extract:
 def _need(log: _Log, d: Any, topic: str, names: Sequence[str], stream: str) -> None:
     missing = [n for n in names if n not in d.data]
     if missing:
-        raise LogError(f"{log.path}: --topic {stream}={topic}: the message has no field "
-                       f"{missing[0]}; fields: {_field_summary(d)}")
+        raise LogError(f"{log.path}: `topics` {stream}={topic}: the message has no field "
+                       f"{missing[0]}; fields: {_field_summary(d)}", param="topics")
 
 
 def _cols(d: Any, names: Sequence[str]) -> FloatArray:
@@ -191,8 +197,8 @@ def _imu(log: _Log, d: Any, topic: str, issues: list[Issue]) -> _Extract | None:
         acc = _instance(log, "vehicle_acceleration")
         _need(log, d, topic, _vec("xyz"), "imu")
         if acc is None:
-            raise LogError(f"{log.path}: --topic imu={topic}: the log has no "
-                           "vehicle_acceleration to pair with the angular velocity")
+            raise LogError(f"{log.path}: `topics` imu={topic}: the log has no "
+                           "vehicle_acceleration to pair with the angular velocity", param="topics")
         t_g, stamp = _stamps_us(d)
         t_a, _ = _stamps_us(acc)
         order = np.argsort(t_a, kind="stable")
@@ -258,8 +264,6 @@ def _velocity(log: _Log, d: Any, topic: str, issues: list[Issue]) -> _Extract | 
         _need(log, d, topic, names, "velocity")
         v = _cols(d, names)
         if kind == "body":
-            from wrenchid.frames import quat_rotate
-
             v = quat_rotate(_cols(d, _vec("q", 4)), v)
         elif kind == "?":
             issues.append(Issue("unsupported", "velocity", f"velocity ({topic}): unknown "
@@ -364,8 +368,8 @@ def _actuator_motors(log: _Log, d: Any, topic: str, issues: list[Issue]) -> _Ext
     keys = sorted((k for k in d.data if re.fullmatch(r"control\[\d+\]", k)),
                   key=lambda k: int(k[8:-1]))
     if not keys:
-        raise LogError(f"{log.path}: --topic actuator_command={topic}: the message has no "
-                       f"control[i] fields; fields: {_field_summary(d)}")
+        raise LogError(f"{log.path}: `topics` actuator_command={topic}: the message has no "
+                       f"control[i] fields; fields: {_field_summary(d)}", param="topics")
     vals = _cols(d, keys)
     n = log.n_rotors
     if n is None:
@@ -463,10 +467,18 @@ def _voltage(log: _Log, d: Any, topic: str, issues: list[Issue]) -> _Extract | N
 def _landed(log: _Log, d: Any, topic: str, issues: list[Issue]) -> _Extract | None:
     names = [n for n in ("landed", "maybe_landed", "ground_contact") if n in d.data]
     if not names:
-        raise LogError(f"{log.path}: --topic landed={topic}: the message has no landed field; "
-                       f"fields: {_field_summary(d)}")
+        raise LogError(f"{log.path}: `topics` landed={topic}: the message has no landed field; "
+                       f"fields: {_field_summary(d)}", param="topics")
     t, stamp = _stamps_us(d)
     return _Extract(t, _cols(d, names), ",".join(names), "1", columns=tuple(names), stamp=stamp)
+
+
+def _hover(log: _Log, d: Any, topic: str, issues: list[Issue]) -> _Extract | None:
+    _need(log, d, topic, ["hover_thrust"], "hover_throttle")
+    (t, stamp), v = _stamps_us(d), _cols(d, ["hover_thrust"])
+    v[np.asarray(d.data.get("valid", np.ones(len(t)))) == 0] = np.nan  # before convergence
+    ok = not np.isnan(v).all()
+    return _Extract(t, v, "hover_thrust", "1", columns=("value",), stamp=stamp) if ok else None
 
 
 Extractor = Callable[[_Log, Any, str, list[Issue]], "_Extract | None"]
@@ -482,15 +494,14 @@ _AUTO: dict[str, list[tuple[str, int, Extractor]]] = {
     "esc_signal": [("actuator_outputs", 1, _esc_signal)],
     "voltage": [("battery_status", 2, _voltage)],
     "landed": [("vehicle_land_detected", 2, _landed)],
+    "hover_throttle": [("hover_thrust_estimate", 2, _hover)],
 }
 """Stream -> candidate messages (name, priority, extractor)."""
 
 _BY_STREAM: dict[str, Extractor] = {
     "imu": _imu, "attitude": _attitude, "position": _position, "velocity": _velocity,
-    "rotor_speed": _rotor_speed, "rotor_current": _rotor_current,
-    "actuator_command": _command, "esc_signal": _esc_signal, "voltage": _voltage,
-    "landed": _landed,
-}
+    "rotor_speed": _rotor_speed, "rotor_current": _rotor_current, "actuator_command": _command,
+    "esc_signal": _esc_signal, "voltage": _voltage, "landed": _landed, "hover_throttle": _hover}
 
 
 def _instance(log: _Log, name: str) -> Any:
@@ -506,8 +517,8 @@ def _resolve_topic(log: _Log, topic: str, stream: str) -> tuple[str, Any]:
     if m and m.group(1) in log.topics:
         return m.group(1), log.topics[m.group(1)]
     names = ", ".join(sorted(log.topics)) or "none"
-    raise LogError(f"{log.path}: --topic {stream}={topic}: no message {topic!r} in the log; "
-                   f"messages: {names}")
+    raise LogError(f"{log.path}: `topics` {stream}={topic}: no message {topic!r} in the log; "
+                   f"messages: {names}", param="topics")
 
 
 def _field_values(log: _Log, d: Any, topic: str, spec: TopicSpec, stream: str
@@ -519,8 +530,8 @@ def _field_values(log: _Log, d: Any, topic: str, spec: TopicSpec, stream: str
         paths = spec.expanded()
         missing = [q for q in paths if q not in d.data]
         if missing:
-            raise LogError(f"{log.path}: --topic {stream}={topic}:{path}: {topic} has no field "
-                           f"{missing[0]!r}; fields: {_field_summary(d)}")
+            raise LogError(f"{log.path}: `topics` {stream}={topic}:{path}: {topic} has no field "
+                           f"{missing[0]!r}; fields: {_field_summary(d)}", param="topics")
         return _cols(d, paths), tuple(paths)
     if path in d.data:
         return _cols(d, [path]), (path,)
@@ -530,10 +541,10 @@ def _field_values(log: _Log, d: Any, topic: str, spec: TopicSpec, stream: str
         return _cols(d, elems), tuple(elems)
     nested = [k for k in fields if k.startswith((path + ".", path + "["))]
     if nested:
-        raise LogError(f"{log.path}: --topic {stream}={topic}:{path}: {path} is a structure; "
-                       f"name one of its numeric fields, e.g. {nested[0]}")
-    raise LogError(f"{log.path}: --topic {stream}={topic}:{path}: {topic} has no field "
-                   f"{path!r}; fields: {_field_summary(d)}")
+        raise LogError(f"{log.path}: `topics` {stream}={topic}:{path}: {path} is a structure; "
+                       f"name one of its numeric fields, e.g. {nested[0]}", param="topics")
+    raise LogError(f"{log.path}: `topics` {stream}={topic}:{path}: {topic} has no field "
+                   f"{path!r}; fields: {_field_summary(d)}", param="topics")
 
 
 # -------------------------------------------------------------------------------------------
@@ -544,9 +555,9 @@ def read(path: Path, options: ReadOptions) -> Recording:
 
     Args:
         path: the ``.ulg`` file.
-        options: read options; ``--topic NAME=MESSAGE[:field]`` chooses a message (``name`` or
-            ``name.N`` for instance N) or any numeric field, e.g. ``battery_status:voltage_v`` or
-            ``esc_status:esc[2].esc_rpm``.
+        options: read options; a ``topics`` override ``NAME=MESSAGE[:field]`` chooses a message
+            (``name`` or ``name.N`` for instance N) or any numeric field, e.g.
+            ``battery_status:voltage_v`` or ``esc_status:esc[2].esc_rpm``.
 
     Returns:
         The Recording (format ``ulog``); corruption, truncation, dropouts and pyulog's messages
@@ -554,13 +565,13 @@ def read(path: Path, options: ReadOptions) -> Recording:
 
     Raises:
         LogError: an empty or unreadable file, a file cut before any data, a message or field
-            named in ``--topic`` that the log does not have.
+            named in ``topics`` that the log does not have.
     """
     p = Path(path)
     log = _load(p)
     u = log.ulog
     issues: list[Issue] = []
-    _file_issues(log, issues)
+    file_issues(log, issues)
     if not log.topics:
         why = "the file is cut before any data" if log.truncated_at is not None or \
             u.file_corruption else "the log holds no data messages"
@@ -585,8 +596,8 @@ def read(path: Path, options: ReadOptions) -> Recording:
         if len(s):
             start = min(start, int(s.t_ns[0]))
             end = max(end, int(s.t_ns[-1]))
-    metadata = _metadata(log)
-    utc = _utc_offset_ns(log) if start < EPOCH_2000_NS else None
+    metadata = log_metadata(log)
+    utc = utc_offset_ns(log) if start < EPOCH_2000_NS else None
     if utc is None:
         metadata["clock"] = "boot" if start < EPOCH_2000_NS else "utc"  # SITL: already UTC
     else:
@@ -605,56 +616,6 @@ def read(path: Path, options: ReadOptions) -> Recording:
     return Recording(path=p, format="ulog", start_ns=start, end_ns=end, topics=tuple(topics),
                      streams=streams, issues=tuple(issues), ambiguous=ambiguous,
                      metadata=metadata)
-
-
-_GPS_TOPICS = ("vehicle_gps_position", "sensor_gps")
-"""PX4 messages whose ``time_utc_usec`` ties the boot clock to UTC, in order of preference."""
-
-
-def _utc_offset_ns(log: _Log) -> tuple[int, str] | None:
-    """UTC minus the boot clock (ns) from the GPS messages, and the field it came from.
-
-    ``time_utc_usec`` is the UTC time of a fix and ``timestamp`` the boot time it was
-    published at; their median difference over the fixes that have a plausible UTC time (after
-    2000, not after tomorrow) moves every stamp onto UTC, as a ROS log's are. The
-    fix-to-publication latency (tens to a few hundred ms) stays in it. None when no GPS message
-    has a UTC time.
-    """
-    latest = np.uint64(int((time.time() + 86400.0) * 1e6))  # no log is from the future
-    for name in _GPS_TOPICS:
-        for key in sorted(k for k in log.topics if k == name or k.startswith(name + ".")):
-            d = log.topics[key]
-            data = d.data
-            if "time_utc_usec" not in data or "timestamp" not in data:
-                continue
-            # compared as unsigned first: a corrupt fix may hold any 64-bit value
-            tu = np.asarray(data["time_utc_usec"]).astype(np.uint64)
-            ts = np.asarray(data["timestamp"]).astype(np.uint64)
-            ok = (tu > np.uint64(EPOCH_2000_NS // 1000)) & (tu < latest) & (ts < latest)
-            if not ok.any():
-                continue
-            off_us = int(np.median(tu[ok].astype(np.int64) - ts[ok].astype(np.int64)))
-            return off_us * 1000, f"{key}.time_utc_usec"
-    return None
-
-
-def _file_issues(log: _Log, issues: list[Issue]) -> None:
-    u = log.ulog
-    if log.truncated_at is not None:
-        issues.append(Issue("truncated", "", f"{log.path}: the file is cut at byte "
-                            f"{log.truncated_at} of {log.size} (the last message is incomplete); "
-                            "read the intact part"))
-    if u.file_corruption:
-        issues.append(Issue("corrupt", "", f"{log.path}: pyulog found corrupt data; messages "
-                            "in the damaged parts are skipped"))
-    for line in dict.fromkeys(log.printed):
-        issues.append(Issue("corrupt", "", f"{log.path}: pyulog: {line}"))
-    drops = list(u.dropouts)
-    if drops:
-        total = sum(int(x.duration) for x in drops)
-        longest = max(int(x.duration) for x in drops)
-        issues.append(Issue("gap", "", f"{log.path}: {len(drops)} logging dropouts, "
-                            f"{total} ms in all (longest {longest} ms)"))
 
 
 def _streams(log: _Log, options: ReadOptions, issues: list[Issue]
@@ -707,8 +668,8 @@ def _override_stream(log: _Log, stream: str, name: str, d: Any, spec: TopicSpec,
         if stream in CANONICAL_STREAMS:
             want = len(stream_columns(stream, vals.shape[1]))
             if want != vals.shape[1]:
-                raise LogError(f"{log.path}: --topic {stream}={spec.text}: the stream needs "
-                               f"{want} columns, the field gives {vals.shape[1]}")
+                raise LogError(f"{log.path}: `topics` {stream}={spec.text}: the stream needs "
+                               f"{want} columns, the field gives {vals.shape[1]}", param="topics")
             cols = None
         else:
             cols = ("value",) if len(keys) == 1 else tuple(f"value{i}" for i in range(len(keys)))
@@ -723,8 +684,8 @@ def _override_stream(log: _Log, stream: str, name: str, d: Any, spec: TopicSpec,
             return None
         return _finish_stream(log, stream, name, d.name, got, options, issues)
     if stream in CANONICAL_STREAMS:
-        raise LogError(f"{log.path}: --topic {stream}={spec.text}: name a field for this stream, "
-                       f"e.g. {stream}={name}:FIELD; fields: {_field_summary(d)}")
+        raise LogError(f"{log.path}: `topics` {stream}={spec.text}: name a field for this stream, "
+                       f"e.g. {stream}={name}:FIELD; fields: {_field_summary(d)}", param="topics")
     names = [k for k in _fields(d) if k not in ("timestamp", "timestamp_sample")]
     t, stamp = _stamps_us(d)
     vals = _cols(d, names)
@@ -773,19 +734,3 @@ def _finish_stream(log: _Log, stream: str, topic: str, msgtype: str, ex: _Extrac
 
 def _unit_label(stream: str, unit: str) -> str:
     return {"us": "µs"}.get(unit, unit)
-
-
-def _metadata(log: _Log) -> dict[str, Any]:
-    u = log.ulog
-    info = {k: (v if isinstance(v, int | float | str) else str(v))
-            for k, v in u.msg_info_dict.items()}
-    messages = [(int(m.timestamp) * 1000, m.log_level_str(), m.message)
-                for m in u.logged_messages]
-    return {
-        "layout": "ulog",
-        "parameters": dict(u.initial_parameters),
-        "changed_parameters": len(u.changed_parameters),
-        "info": info,
-        "logged_messages": messages,
-        "dropouts": [(int(x.timestamp) * 1000, int(x.duration)) for x in u.dropouts],
-    }
