@@ -9,8 +9,10 @@ to an attached page session), collect events, wait for one.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
+import select
 import shutil
 import subprocess
 import time
@@ -54,8 +56,6 @@ class Browser:
 
     def __init__(self, executable: Path, user_data_dir: Path, timeout: float = 60.0) -> None:
         self.timeout = timeout
-        import fcntl
-
         to_child_r, to_child_w = os.pipe()
         from_child_r, from_child_w = os.pipe()
         # move the child's ends above 9 so the redirections below cannot clobber them, then
@@ -81,8 +81,6 @@ class Browser:
 
     # -- transport ------------------------------------------------------------------------
     def _read_message(self, deadline: float) -> dict[str, Any]:
-        import select
-
         while b"\0" not in self._buf:
             left = deadline - time.monotonic()
             if left <= 0:

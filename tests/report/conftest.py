@@ -28,7 +28,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from report_data import DemoRun, write_synthetic_replay
+from report_data import NEW_KIND, DemoRun, write_synthetic_replay
 
 ROOT = Path(__file__).resolve().parents[2]
 APPENDIX = ROOT / "datasets" / "gains" / "appendix.yaml"
@@ -110,6 +110,15 @@ def synthetic_shared(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, st
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("SOURCE_DATE_EPOCH", "1513209600")
         return d, build_report([d])
+
+
+@pytest.fixture(scope="session")
+def new_kind_shared(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """The hand-made replay with a fifth event of :data:`NEW_KIND`, and its report."""
+    from wrenchid.report import build_report
+
+    d = write_synthetic_replay(tmp_path_factory.mktemp("new-kind"), extra_kind=NEW_KIND)
+    return d, build_report([d])
 
 
 @pytest.fixture

@@ -40,11 +40,16 @@ SYN_EST_POINT = (0.165, 0.004, -0.002)
 SYN_EST_PLANE = (1.21, 0.02, -1.0)
 SYN_EST_NORMAL = (-0.996194698, 0.0, 0.087155743)  # 5° from the true (-1, 0, 0)
 SYN_WARNING = "a warning recorded by replay"
+SYN_EXTRA_POINT = (0.0, 0.0, 0.05)
+NEW_KIND = "tether"
+"""An event kind that :data:`wrenchid.detect.EVENT_KINDS` does not list (as a newer detector
+might write)."""
 
 
-def synthetic_run(log: Path, t: np.ndarray, events: EventsTable,
-                  bias: BiasReport) -> RunRecord:
-    """A run record for a hand-made replay of ``log`` over the times ``t``."""
+def synthetic_run(log: Path, t: np.ndarray, events: EventsTable, bias: BiasReport,
+                  isolated: tuple[str, ...] = ("collision", "contact")) -> RunRecord:
+    """A run record for a hand-made replay of ``log`` over the times ``t`` that isolated the
+    events of the kinds ``isolated``."""
     nan3 = np.full(3, np.nan)
     iso = Contact(2, np.array(SYN_EST_POINT), -0.1, np.array(SYN_EST_PLANE),
                   np.array(SYN_EST_NORMAL), nan3, 20.01, 20, 1.0, 0.001, ())
@@ -59,7 +64,7 @@ def synthetic_run(log: Path, t: np.ndarray, events: EventsTable,
             "rotors": [{"position": [0.12, 0.12, 0.0], "diameter": 0.2}]}),
         options=OptionsRecord("hybrid", EstimatorGains(50.0, 30.0), "speed",
                               DetectorConfig().to_dict(),
-                              IsolationSettings(("collision", "contact"), 0.5, 2.0, 0.5)),
+                              IsolationSettings(isolated, 0.5, 2.0, 0.5)),
         grid=GridRecord(SYN_RATE, int(t.size), float(t[0]), float(t[-1]), SYN_T0_NS),
         streams={},
         control_wrench=ControlRecord("rotor_speed", ("rotor_speed",), "speed"),
@@ -68,7 +73,8 @@ def synthetic_run(log: Path, t: np.ndarray, events: EventsTable,
         free_flight_bias=bias,
         events=recs,
         counts={k: int(sum(1 for e in recs if e.kind == k)) for k in
-                ("collision", "contact", "wind", "takeoff", "landing")},
+                dict.fromkeys(("collision", "contact", "wind", "takeoff", "landing",
+                               *events.kind))},
         packages={"wrenchid": "test"},
         warnings=(SYN_WARNING,),
     )
@@ -80,11 +86,14 @@ def synthetic_free(t: np.ndarray) -> np.ndarray:
     return (t > 1.0) & (t < 9.0) & ~((t >= 2.5) & (t <= 3.9)) & ~((t >= 5.5) & (t <= 7.1))
 
 
-def write_synthetic_replay(tmp_path: Path) -> Path:
+def write_synthetic_replay(tmp_path: Path, extra_kind: str | None = None) -> Path:
     """A 10 s replay: landed until a takeoff at 1 s, a wall collision at 3 s, a wind gust at
     6 s, landing at 9 s; a truth that touches the wall (x = 1.2 m, normal −x) from 3.000 s.
     The recorded free-flight bias is the mean, spread and 95th percentile of |·| of the
-    estimate over :func:`synthetic_free`."""
+    estimate over :func:`synthetic_free`. With ``extra_kind``, a fifth event of that kind
+    (id 5, [7.5, 7.9] s, a 3 N pull along z at :data:`SYN_EXTRA_POINT` under the body), as a
+    detector with a kind the report does not know would write it, isolated like the
+    collision."""
     n = int(10 * SYN_RATE)
     t = np.arange(n) / SYN_RATE
     rng = np.random.default_rng(7)
@@ -96,10 +105,12 @@ def write_synthetic_replay(tmp_path: Path) -> Path:
     fe[hit, 0] = -20.0
     gust = (t >= 6.0) & (t < 6.6)
     fe[gust, 1] = 1.5
+    extra = (t >= 7.5) & (t < 7.9) if extra_kind else np.zeros(n, dtype=bool)
+    fe[extra, 2] += 3.0
     t_ns = SYN_T0_NS + np.round(t * 1e9).astype(np.int64)
-    est = EstimateTable(t, fe, me, t_ns, hit, hit | gust, np.zeros(n, dtype=bool),
+    est = EstimateTable(t, fe, me, t_ns, hit, hit | gust | extra, np.zeros(n, dtype=bool),
                         fe - np.median(fe, axis=0))
-    events = EventsTable.from_rows([
+    rows: list[dict[str, object]] = [
         {"id": 1, "kind": "takeoff", "t_start": 1.0, "t_end": 1.0, "peak_force": 5.0},
         {"id": 2, "kind": "collision", "t_start": 3.0, "t_end": 3.4, "peak_force": 20.01,
          "point_x": SYN_EST_POINT[0], "point_y": SYN_EST_POINT[1], "point_z": SYN_EST_POINT[2],
@@ -108,8 +119,15 @@ def write_synthetic_replay(tmp_path: Path) -> Path:
          "normal_z": SYN_EST_NORMAL[2]},
         {"id": 3, "kind": "wind", "t_start": 6.0, "t_end": 6.6, "peak_force": 1.5},
         {"id": 4, "kind": "landing", "t_start": 9.0, "t_end": 9.0, "peak_force": 5.0},
-    ])
-    free = synthetic_free(t)
+    ]
+    if extra_kind:
+        rows.append({"id": 5, "kind": extra_kind, "t_start": 7.5, "t_end": 7.9,
+                     "peak_force": 3.0, **dict(zip(("point_x", "point_y", "point_z"),
+                                                   SYN_EXTRA_POINT, strict=True)),
+                     "plane_x": 1.0, "plane_y": 0.0, "plane_z": -0.95,
+                     "normal_x": 0.0, "normal_y": 0.0, "normal_z": -1.0})
+    events = EventsTable.from_rows(rows)
+    free = synthetic_free(t) & ~extra
     w = np.hstack([fe, me])[free]
     bias = BiasReport(w.mean(axis=0), w.std(axis=0), np.percentile(np.abs(w), 95, axis=0),
                       int(free.sum()), float(free.sum() / SYN_RATE))
@@ -120,7 +138,9 @@ def write_synthetic_replay(tmp_path: Path) -> Path:
     with Transaction() as tx:
         est.write(tx, out / "estimate.parquet")
         events.write(tx, out / "events.csv")
-        synthetic_run(log_dir / "log.mcap", t, events, bias).write(tx, out / "run.json")
+        isolated = ("collision", "contact", *((extra_kind,) if extra_kind else ()))
+        synthetic_run(log_dir / "log.mcap", t, events, bias, isolated).write(
+            tx, out / "run.json")
     truth = pd.DataFrame({"t": t, "t_ns": t_ns})
     for j, a in enumerate("xyz"):
         truth[f"fe_{a}"] = fe[:, j]

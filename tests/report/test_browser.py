@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import pytest
 from cdp import Browser, CdpError, chromium_path, evaluate
+from report_data import NEW_KIND
 
 from wrenchid.report.series import encode
 
@@ -63,6 +64,12 @@ def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Browser]:
         pytest.skip("Chromium is not installed (/usr/bin/chromium); .ci/run installs Debian's "
                     "chromium package")
     with Browser(CHROMIUM, tmp_path_factory.mktemp("chromium-profile")) as b:
+        try:  # a browser that starts but cannot open a tab (no usable display stack) is absent
+            b.send("Target.getTargets")
+            blank = b.send("Target.createTarget", {"url": "about:blank"})["targetId"]
+            b.send("Target.closeTarget", {"targetId": blank})
+        except CdpError as err:
+            pytest.skip(f"Chromium could not open a page here: {err}")
         yield b
 
 
@@ -93,7 +100,7 @@ def _open(browser: Browser, path: Path, offline: bool = False,
     browser.send("Page.navigate", {"url": path.resolve().as_uri()}, session=session)
     browser.wait_for(lambda e: e.get("method") == "Page.loadEventFired"
                      and e.get("sessionId") == session)
-    if scripts:
+    if scripts and evaluate(browser, session, "!!document.querySelector('figure.live')"):
         ready = evaluate(browser, session, "new Promise(r => { const w = () => "
                          "window.wrenchid && (wrenchid.ready || wrenchid.error) ? "
                          "r(wrenchid.error || true) : setTimeout(w, 20); w(); })")
@@ -153,10 +160,7 @@ def _frames(browser: Browser, session: str, n: int = 2) -> None:
 
 def _check_page(browser: Browser, html_path: Path, shots: Path) -> dict[str, int]:
     url = html_path.resolve().as_uri()
-    try:
-        session = _open(browser, html_path)
-    except CdpError as err:  # e.g. no usable display stack on this machine
-        pytest.skip(f"Chromium could not open a page here: {err}")
+    session = _open(browser, html_path)
     figures = evaluate(browser, session, FIGURES_JS)
     n_html = html_path.read_text(encoding="utf-8").count('<figure id="fig-')
     assert len(figures) == n_html and n_html > 0
@@ -307,9 +311,21 @@ def _marker(browser: Browser, session: str, kind: str) -> dict[str, Any]:
     return m
 
 
-def test_an_event_marker_shows_its_row(browser: Browser, replay_page: Path) -> None:
-    session = _open(browser, replay_page)
-    m = _marker(browser, session, "collision")
+@pytest.fixture(scope="module")
+def new_kind_page(new_kind_shared: tuple[Path, str],
+                  tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("new-kind-page") / "new_kind.html"
+    path.write_text(new_kind_shared[1], encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("kind", ["collision", NEW_KIND])
+def test_an_event_marker_shows_its_row(browser: Browser, replay_page: Path,
+                                       new_kind_page: Path, kind: str) -> None:
+    """Also for a kind the report does not know (a newer detector's)."""
+    page = replay_page if kind == "collision" else new_kind_page
+    session = _open(browser, page)
+    m = _marker(browser, session, kind)
     _click(browser, session, m["x"], m["y"])
     _frames(browser, session)
     row = evaluate(browser, session, f"""(() => {{
@@ -322,6 +338,7 @@ def test_an_event_marker_shows_its_row(browser: Browser, replay_page: Path) -> N
     assert row["hl"] and row["n"] == 1
     assert row["top"] >= 0 and row["bottom"] <= row["h"]  # scrolled into view
     assert row["id"] == row["first"] == str(m["id"])
+    assert _problems(browser, session) == []
 
 
 def test_a_row_shows_its_event_in_the_charts_and_the_3d_view(browser: Browser,

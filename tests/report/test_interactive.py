@@ -182,7 +182,8 @@ def test_a_new_event_kind_gets_its_own_colour(monkeypatch: pytest.MonkeyPatch) -
     c = event_color("load")
     assert c not in KIND_COLORS.values() and c != "#bbbbbb"
     assert event_kinds({"load", "wind"}) == ["wind", "load"]
-    assert event_color("unheard-of") == "#bbbbbb"
+    unheard = event_color("unheard-of")  # not listed: a palette colour, the same each time
+    assert unheard not in KIND_COLORS.values() and unheard == event_color("unheard-of")
     v = _view(5000, _events([(1.0, 1.5)], kind="load"))
     g = replay_group("r", v, "events-r")
     assert g.kinds == {"load": {"color": c, "instant": False}}

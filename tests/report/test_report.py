@@ -20,11 +20,13 @@ import pandas as pd
 import pytest
 from htmlcheck import Cell, check_html, parse_tables, section_ids
 from report_data import (
+    NEW_KIND,
     ROTOR_K_T,
     SYN_DETECT,
     SYN_EST_NORMAL,
     SYN_EST_PLANE,
     SYN_EST_POINT,
+    SYN_EXTRA_POINT,
     SYN_POINT,
     SYN_TRUE_ONSET,
     SYN_WALL_X,
@@ -32,9 +34,11 @@ from report_data import (
 )
 
 from wrenchid.cli import main
+from wrenchid.detect import EVENT_KINDS
 from wrenchid.errors import ConfigError, DataError
 from wrenchid.report import build_report, write_report
 from wrenchid.report.assets import SCRIPTS
+from wrenchid.report.figures import event_color
 
 Build = Callable[..., str]
 
@@ -106,6 +110,62 @@ def test_a_static_report_has_no_interactive_figures(synthetic_shared: tuple[Path
     # the same static figures either way
     assert re.findall(r"<svg .*?</svg>", static, re.S) == re.findall(r"<svg .*?</svg>",
                                                                      interactive, re.S)
+
+
+def test_an_event_kind_the_report_does_not_know_is_drawn_and_listed(
+        new_kind_shared: tuple[Path, str]) -> None:
+    """A kind that wrenchid.detect does not list (written by a newer detector) passes the
+    readers and shows like the others: its row, its colour and legend entry, its marker."""
+    d, html = new_kind_shared
+    assert NEW_KIND not in EVENT_KINDS
+    rep = check_html(html)
+    assert rep.errors == []
+    headers, rows = _table(html, "events-")
+    kinds = {int(r[_col(headers, "id")].number or 0): r[_col(headers, "kind")].text for r in rows}
+    assert kinds == {1: "takeoff", 2: "collision", 3: "wind", 4: "landing", 5: NEW_KIND}
+    m = re.search(r'<script type="application/json" class="wr-data" id="[^"]*">(.*?)</script>',
+                  html, re.S)
+    assert m is not None
+    data = json.loads(m.group(1))
+    color = event_color(NEW_KIND)
+    assert data["kinds"][NEW_KIND] == {"color": color, "instant": False}
+    assert color not in {c["color"] for k, c in data["kinds"].items() if k != NEW_KIND}
+    ev = next(e for e in data["events"] if e["kind"] == NEW_KIND)
+    assert (ev["id"], ev["t0"], ev["t1"]) == (5, 7.5, 7.9)
+    assert f'id="{ev["row"]}"' in html  # the marker leads to the row
+    assert f"1 {NEW_KIND}" in html  # overview and facts: events by kind
+    # replay isolated it (run.json names the kind): Table V, the hull and the 3D view show it
+    th, trows = _table(html, "table-v-")
+    assert [r[0].text.split()[-2:] for r in trows] == [["#2", "collision"], ["#5", NEW_KIND]]
+    assert trows[1][_col(th, "n_z")].number == -1.0
+    shown = {e["id"]: e for e in data["view3d"]["events"]}
+    assert set(shown) == {2, 5} and shown[5]["kind"] == NEW_KIND
+    assert shown[5]["point"] == list(SYN_EXTRA_POINT)
+    static = build_report([d], interactive=False)
+    assert check_html(static).errors == []
+    assert _table(static, "events-")[1][4][1].text == NEW_KIND
+    assert color in static  # the event's shading in the static figures
+
+
+def test_detector_symbols_are_named_in_words(synthetic_shared: tuple[Path, str]) -> None:
+    """The detection figure's caption and its interactive legend say what cd, cd0 and H(f̂_e)
+    are, beside the symbols."""
+    html = synthetic_shared[1]
+    caption = re.search(r"<figcaption>Figure \d+\. (Collision detection: .*?)</figcaption>",
+                        html, re.S)
+    assert caption is not None
+    for words in ("the high-pass force H(f̂_e) of (40)", "the force magnitude ‖f̂_e‖",
+                  "collision flag cd (eq. 40)", "threshold flag cd0 (eq. 41)", "contact flag"):
+        assert words in caption.group(1), words
+    m = re.search(r'<script type="application/json" class="wr-data" id="[^"]*">(.*?)</script>',
+                  html, re.S)
+    assert m is not None
+    data = json.loads(m.group(1))
+    labels = [ln["label"] for p in data["charts"]["detection"]["panels"] for ln in p["lines"]]
+    assert "high-pass force H(f̂_e,x) (40)" in labels  # the interactive legend
+    assert [f["label"] for f in data["flags"].values()] == [
+        "collision flag cd (eq. 40)", "threshold flag cd0 (eq. 41)",
+        "contact flag (‖f̂_e‖ ≥ f_k for T_k)"]
 
 
 def test_every_figure_is_an_inline_svg(built: dict[str, str]) -> None:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import io
 import re
+import zlib
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, Literal
@@ -92,14 +93,15 @@ INSTANT_KINDS = ("takeoff", "landing")
 
 def event_color(kind: str) -> str:
     """The colour of an event kind: its own for the kinds of :data:`KIND_COLORS`, else one of a
-    palette, by the kind's place in :data:`wrenchid.detect.EVENT_KINDS` (a kind the detector
-    does not list: grey)."""
+    palette, by the kind's place in :data:`wrenchid.detect.EVENT_KINDS`; a kind the detector
+    does not list (a file written by a newer wrenchid) gets one picked by the CRC-32 of its
+    name, the same in every report."""
     if kind in KIND_COLORS:
         return KIND_COLORS[kind]
     others = [k for k in EVENT_KINDS if k not in KIND_COLORS]
     if kind in others:
         return _PALETTE[others.index(kind) % len(_PALETTE)]
-    return "#bbbbbb"
+    return _PALETTE[zlib.crc32(kind.encode("utf-8")) % len(_PALETTE)]
 
 
 def event_kinds(present: set[str] | None = None) -> list[str]:

@@ -29,7 +29,7 @@ from wrenchid.outputs import RunRecord
 from wrenchid.report.figures import Context, event_color, new_figure, style
 from wrenchid.report.html import LiveRef
 from wrenchid.report.inputs import finite
-from wrenchid.report.replay_view import ISOLATED_KINDS, ReplayView, window
+from wrenchid.report.replay_view import ReplayView, window
 
 __all__ = ["Label", "event_points", "hull_faces", "hull_figure", "place_labels",
            "view3d_payload"]
@@ -57,8 +57,10 @@ def _outline(points2: FloatArray) -> FloatArray:
     return out
 
 
-def event_points(v: ReplayView, kinds: Sequence[str] = ISOLATED_KINDS) -> pd.DataFrame:
-    """The events of ``kinds`` with a finite contact point."""
+def event_points(v: ReplayView, kinds: Sequence[str] | None = None) -> pd.DataFrame:
+    """The events of ``kinds`` (default: those replay isolated, ``v.isolated``) with a finite
+    contact point."""
+    kinds = v.isolated if kinds is None else kinds
     ev = v.events
     cols = [f"point_{a}" for a in _XYZ]
     if not all(c in ev.columns for c in cols):

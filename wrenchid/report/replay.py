@@ -46,6 +46,7 @@ from wrenchid.report.replay_view import (
     ISOLATED_KINDS,
     ReplayView,
     events_frame,
+    isolated_kinds,
     replay_view,
     window,
 )
@@ -74,7 +75,7 @@ def replay_figure_count(d: ReplayData) -> int:
     kinds = set(d.events.kind)
     if kinds - set(INSTANT_KINDS):
         n += 1
-    if kinds & set(ISOLATED_KINDS):
+    if kinds & set(isolated_kinds(d.run)):
         n += 1
     return n
 
@@ -251,7 +252,7 @@ def truth_comparison(v: ReplayView, truth: pd.DataFrame | None) -> dict[int, dic
     has_plane = all(f"plane_n{a}" in truth.columns for a in _XYZ) and all(
         f"plane_p{a}" in truth.columns for a in _XYZ)
     for _, e in v.events.iterrows():
-        if str(e["kind"]) not in ISOLATED_KINDS:
+        if str(e["kind"]) not in v.isolated:
             continue
         a, b = float(e["t_start"]), float(e["t_end"])
         w = window(tt, a - 0.5, b)
@@ -344,7 +345,7 @@ def table_v_rows(v: ReplayView, name: str,
         return []
     rows = []
     for _, e in ev.iterrows():
-        if str(e["kind"]) not in ISOLATED_KINDS:
+        if str(e["kind"]) not in v.isolated:
             continue
         row: list[Any] = [f"{name} #{int(e['id'])} {e['kind']}"]
         row += [Num(finite(e[c]), 4) for c in cols]

@@ -20,13 +20,15 @@ from wrenchid.estimate import first_order_lowpass
 from wrenchid.outputs import EventsTable, RunRecord
 from wrenchid.report.inputs import ReplayData, finite
 
-__all__ = ["ISOLATED_KINDS", "ReplayView", "events_frame", "replay_view", "window"]
+__all__ = ["ISOLATED_KINDS", "ReplayView", "events_frame", "isolated_kinds", "replay_view",
+           "window"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 ISOLATED_KINDS = ("collision", "contact")
-"""Event kinds that carry a contact point and plane."""
+"""Event kinds that carry a contact point and plane when ``run.json`` does not say which kinds
+replay isolated."""
 
 _WRENCH = ("fe_x", "fe_y", "fe_z", "me_x", "me_y", "me_z")
 _XYZ = ("x", "y", "z")
@@ -48,8 +50,10 @@ class ReplayView:
         truth_t: (m,) truth time on the estimate's clock, or None.
         truth_wrench: (m, 6) true external wrench passed through the estimator dynamics.
         truth_raw: (m, 6) true external wrench as simulated (or measured by the F/T sensor).
-        truth_label: ``simulated truth`` or ``F/T sensor``.
         mass: vehicle mass (kg) from run.json, or None.
+        truth_label: ``simulated truth`` or ``F/T sensor``.
+        isolated: the event kinds replay isolated (``options.isolation.kinds`` of run.json,
+            else :data:`ISOLATED_KINDS`).
     """
 
     t: FloatArray
@@ -67,6 +71,7 @@ class ReplayView:
     truth_raw: FloatArray | None
     mass: float | None
     truth_label: str = "simulated truth"
+    isolated: tuple[str, ...] = ISOLATED_KINDS
 
     @property
     def duration(self) -> float:
@@ -100,6 +105,11 @@ def events_frame(events: EventsTable, run: RunRecord | None) -> pd.DataFrame:
     if flags:
         frame["flags"] = [flags.get(int(i), "") for i in ids]
     return frame
+
+
+def isolated_kinds(run: RunRecord | None) -> tuple[str, ...]:
+    """The event kinds the replay of ``run`` isolated (:data:`ISOLATED_KINDS` without one)."""
+    return run.options.isolation.kinds if run is not None else ISOLATED_KINDS
 
 
 def _reference(d: ReplayData) -> tuple[FloatArray | None, FloatArray | None, str]:
@@ -139,7 +149,7 @@ def replay_view(d: ReplayData) -> ReplayView:
         truth_w = first_order_lowpass(truth_raw, np.concatenate([kf, km]), dt)
     return ReplayView(est.t, est.force, est.torque, est.hp, est.flags,
                       events_frame(d.events, run), kf, km, f_c, f_k, truth_t, truth_w,
-                      truth_raw, mass, label)
+                      truth_raw, mass, label, isolated_kinds(run))
 
 
 def window(t: FloatArray, lo: float, hi: float) -> slice:
