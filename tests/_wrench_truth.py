@@ -16,13 +16,15 @@ import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from wrenchid.align import Flight
-from wrenchid.frames import GRAVITY, quat_normalize, quat_to_matrix
+from wrenchid.frames import GRAVITY, quat_normalize, quat_to_matrix, rpy_to_matrix
 from wrenchid.model import (
     angular_acceleration,
     gravity_torque,
@@ -35,6 +37,10 @@ from wrenchid.vehicle import Vehicle
 
 FloatArray = NDArray[np.float64]
 WrenchFn = Callable[[float], FloatArray]
+StateWrenchFn = Callable[[float, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+                         FloatArray]
+"""``(t, r, v, q, ω, rotor speeds) -> [f_e; m_e]`` (body FRD): a wrench that depends on the
+state (drag, a payload whose weight stays vertical)."""
 
 
 def zero_wrench(_: float) -> FloatArray:
@@ -59,7 +65,8 @@ class Truth:
     wrench: FloatArray  # true external wrench [f_e; m_e], body FRD, (n, 6)
 
 
-def _hover_controller(vehicle: Vehicle, target_z: float, yaw_rate_cmd: Callable[[float], float]):
+def _hover_controller(vehicle: Vehicle, target_z: float, yaw_rate_cmd: Callable[[float], float],
+                      velocity_ref: Callable[[float], Sequence[float]] | None = None):
     b = vehicle.allocation()
     b_pinv = np.linalg.pinv(b)
     mass = vehicle.mass
@@ -69,8 +76,17 @@ def _hover_controller(vehicle: Vehicle, target_z: float, yaw_rate_cmd: Callable[
     def command(t: float, r: FloatArray, v: FloatArray, q: FloatArray, om: FloatArray
                 ) -> FloatArray:
         rot = quat_to_matrix(q)
-        # attitude PD toward level, yaw rate tracking
-        e_att = 0.5 * np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], 0.0])
+        # attitude PD toward level (or the tilt that tracks the horizontal velocity reference),
+        # yaw rate tracking
+        rot_d = np.eye(3)
+        if velocity_ref is not None:
+            vr = np.asarray(velocity_ref(t), dtype=float)
+            ax, ay = 2.0 * (vr[0] - v[0]), 2.0 * (vr[1] - v[1])
+            pitch = -math.atan(ax / GRAVITY)
+            roll = math.atan(ay * math.cos(pitch) / GRAVITY)
+            rot_d = rpy_to_matrix(np.array([roll, pitch, 0.0]))
+        err = rot_d.T @ rot - rot.T @ rot_d
+        e_att = 0.5 * np.array([err[2, 1], err[0, 2], 0.0])
         om_ref = np.array([0.0, 0.0, yaw_rate_cmd(t)])
         m_cmd = inertia @ (-36.0 * e_att - 12.0 * (om - om_ref))
         # altitude PD in NED, thrust along −z body
@@ -95,14 +111,28 @@ def simulate(
     yaw_rate: Callable[[float], float] = lambda _t: 0.0,
     rtol: float = 1e-10,
     atol: float = 1e-11,
+    state_wrench: StateWrenchFn | None = None,
+    velocity_ref: Callable[[float], Sequence[float]] | None = None,
+    max_step: float = 0.01,
 ) -> Truth:
-    """Integrate the closed-loop vehicle under ``external(t) -> [f_e; m_e]`` (body FRD).
+    """Integrate the closed-loop vehicle under ``external(t) -> [f_e; m_e]`` (body FRD), plus
+    ``state_wrench`` of the state when given.
 
     ``breaks`` are the times at which ``external`` is discontinuous (the integration restarts
-    there, so a step is exact); they should lie on the sample grid.
+    there, so a step is exact); they should lie on the sample grid. ``velocity_ref(t)`` is a
+    horizontal velocity (m/s, world NED, its x and y used) the vehicle tilts to follow, at a
+    constant height.
     """
     n_rot = vehicle.n_rotors
-    ctrl = _hover_controller(vehicle, target_z=-1.0, yaw_rate_cmd=yaw_rate)
+    ctrl = _hover_controller(vehicle, target_z=-1.0, yaw_rate_cmd=yaw_rate,
+                             velocity_ref=velocity_ref)
+
+    def applied(t: float, r: FloatArray, v: FloatArray, q: FloatArray, om: FloatArray,
+                w: FloatArray) -> FloatArray:
+        ext = np.asarray(external(t), dtype=float)
+        if state_wrench is not None:
+            ext = ext + np.asarray(state_wrench(t, r, v, q, om, w), dtype=float)
+        return ext
     hover = vehicle.hover_speeds()
 
     def rhs(t: float, s: FloatArray) -> FloatArray:
@@ -111,7 +141,7 @@ def simulate(
         cmd = ctrl(t, r, v, qn, om)
         w_dot = (cmd - w) / motor_tau
         tau = vehicle.control_wrench(w, rotor_accel=w_dot)
-        ext = external(t)
+        ext = applied(t, r, v, qn, om, w)
         rot = quat_to_matrix(qn)
         acc = linear_acceleration(vehicle.mass, rot, tau[:3], ext[:3])
         mg = gravity_torque(vehicle.mass, vehicle.cog, rot)
@@ -123,14 +153,16 @@ def simulate(
     t_grid = np.arange(n) * dt
     s0 = np.concatenate([[0.0, 0.0, -1.0], np.zeros(3), quat_normalize(np.asarray(q0, float)),
                          np.zeros(3), hover])
-    edges = sorted({0.0, *[b for b in breaks if 0.0 < b < t_grid[-1]], float(t_grid[-1])})
+    # a break is taken at the grid sample nearest to it, so that every segment starts on one
+    snapped = [float(t_grid[round(b / dt)]) for b in breaks if 0.0 < b < t_grid[-1]]
+    edges = sorted({0.0, *[b for b in snapped if 0.0 < b < t_grid[-1]], float(t_grid[-1])})
     states = np.empty((n, s0.size))
     state = s0
     for lo, hi in itertools.pairwise(edges):
         sel = (t_grid >= lo - 1e-12) & (t_grid <= hi + 1e-12)
         tt = t_grid[sel]
         sol = solve_ivp(rhs, (lo, hi), state, method="DOP853", t_eval=tt, rtol=rtol, atol=atol,
-                        max_step=0.01)
+                        max_step=max_step)
         if not sol.success:
             raise RuntimeError(sol.message)
         states[sel] = sol.y.T
@@ -140,7 +172,8 @@ def simulate(
     om = states[:, 10:13]
     w = states[:, 13:13 + n_rot]
     # right-continuous sampling: the wrench at t_k is the one acting just after t_k
-    wrench = np.array([external(float(tk) + 1e-12) for tk in t_grid])
+    wrench = np.array([applied(float(tk) + 1e-12, pos[k], vel[k], q[k], om[k], w[k])
+                       for k, tk in enumerate(t_grid)])
     cmd = np.array([ctrl(float(tk), pos[k], vel[k], q[k], om[k]) for k, tk in enumerate(t_grid)])
     w_dot = (cmd - w) / motor_tau
     tau = vehicle.control_wrench(w, rotor_accel=w_dot)
@@ -225,3 +258,59 @@ def lowpass_truth(external: WrenchFn, t: FloatArray, k_force: float | Sequence[f
         y = lfilter([1.0 - a], [1.0, -a], u[:, j])
         out[1:, j] = y[sub - 1::sub]
     return out
+
+
+def payload_wrench(weight: float, t_on: float, t_off: float, point: Sequence[float]
+                   ) -> StateWrenchFn:
+    """A payload of ``weight`` (N) hung at ``point`` (m, body FRD) from ``t_on`` to ``t_off``:
+    its force stays vertical in the world (down, +z NED) whatever the vehicle's attitude."""
+    r = np.asarray(point, dtype=float)
+
+    def wrench(t: float, _r: FloatArray, _v: FloatArray, q: FloatArray, _om: FloatArray,
+               _w: FloatArray) -> FloatArray:
+        if not t_on <= t < t_off:
+            return np.zeros(6)
+        f = quat_to_matrix(q).T @ np.array([0.0, 0.0, weight])
+        return np.concatenate([f, np.cross(r, f)])
+
+    return wrench
+
+
+def drag_wrench(vehicle: Vehicle, drag: Sequence[float], rotor_drag: float) -> StateWrenchFn:
+    """Body drag −D ⊙ Rᵀv plus, rotor by rotor, −k_d |ω_i| (v_b − (n_iᵀv_b) n_i), at the body
+    origin: the aerodynamic model written out term by term (still air)."""
+    d = np.asarray(drag, dtype=float)
+    axes = [np.asarray(r.axis, dtype=float) for r in vehicle.rotors]
+
+    def wrench(_t: float, _r: FloatArray, v: FloatArray, q: FloatArray, _om: FloatArray,
+               w: FloatArray) -> FloatArray:
+        v_b = quat_to_matrix(q).T @ v
+        f = -d * v_b
+        for i, n_i in enumerate(axes):
+            f = f - rotor_drag * abs(float(w[i])) * (v_b - float(n_i @ v_b) * n_i)
+        return np.concatenate([f, np.zeros(3)])
+
+    return wrench
+
+
+def write_parquet_log(truth: Truth, path: Path, rng: np.random.Generator,
+                      accel_noise: float = 0.05, t0_ns: int = 1_700_000_000_000_000_000) -> Path:
+    """The truth's sensors as a log in the wrenchid Parquet layout (``t_ns``, ``imu.accel_x``,
+    ...), with white accelerometer noise of ``accel_noise`` (m/s²)."""
+    cols: dict[str, FloatArray] = {}
+    accel = truth.accel + rng.normal(scale=accel_noise, size=truth.accel.shape)
+    for j, ax in enumerate("xyz"):
+        cols[f"imu.accel_{ax}"] = accel[:, j]
+    for j, ax in enumerate("xyz"):
+        cols[f"imu.gyro_{ax}"] = truth.gyro[:, j]
+    for j, c in enumerate(("qw", "qx", "qy", "qz")):
+        cols[f"attitude.{c}"] = truth.attitude[:, j]
+    for j in range(truth.rotor_speed.shape[1]):
+        cols[f"rotor_speed.w{j}"] = truth.rotor_speed[:, j]
+    for j, c in enumerate(("vx", "vy", "vz")):
+        cols[f"velocity.{c}"] = truth.velocity[:, j]
+    for j, c in enumerate(("x", "y", "z")):
+        cols[f"position.{c}"] = truth.position[:, j]
+    frame = pd.DataFrame({"t_ns": t0_ns + np.round(truth.t * 1e9).astype(np.int64), **cols})
+    frame.to_parquet(path, index=False)
+    return path

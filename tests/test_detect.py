@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +11,15 @@ from _wrench_truth import simulate
 
 from wrenchid.detect import DetectorConfig, StreamingDetector, detect, detector_signals
 from wrenchid.errors import ConfigError
-from wrenchid.estimate import EstimatorGains, EstimatorInput, WrenchEstimate, estimate
+from wrenchid.estimate import (
+    EstimatorGains,
+    EstimatorInput,
+    WrenchEstimate,
+    estimate,
+    first_order_lowpass,
+)
 from wrenchid.frames import quat_rotate
+from wrenchid.isolate import isolate
 from wrenchid.vehicle import Vehicle, load_vehicle
 
 VEHICLES = Path(__file__).resolve().parents[1] / "datasets" / "vehicles"
@@ -253,3 +261,179 @@ def test_config_errors() -> None:
         StreamingDetector(DetectorConfig(), DT)
     cfg = DetectorConfig.for_vehicle(load_vehicle(VEHICLES / "hummingbird.yaml"))
     assert cfg.f_c == pytest.approx((0.1 * 0.55 * 9.81,) * 3)
+
+
+# ---- impact sequences, loads, thresholds that what is detected cannot corrupt ---------------
+
+BOUNCES = (2.5, 3.1, 3.7)  # s: a vehicle that bounces off a wall and hits it again, twice
+
+
+def _estimate(vehicle: Vehicle, tr: object, rng: np.random.Generator) -> WrenchEstimate:
+    accel = tr.accel + rng.normal(scale=0.05, size=tr.accel.shape)  # type: ignore[attr-defined]
+    inp = EstimatorInput(tr.t, accel, tr.gyro, tr.attitude, tr.tau,  # type: ignore[attr-defined]
+                         tr.velocity)  # type: ignore[attr-defined]
+    return estimate(inp, vehicle, GAINS)
+
+
+def test_a_bounce_sequence_is_one_collision_per_impact(hummingbird: Vehicle,
+                                                       rng: np.random.Generator) -> None:
+    """Three impacts on the front of the hull, 0.6 s apart, each a 6 ms half-sine of
+    150 N (0.57 N·s, a bounce of a 0.55 kg vehicle at 0.5 m/s; the estimate peaks near 28 N,
+    like the stock wall's hits in the multi-collision flight). The high-pass rings for about
+    half a second after each (its rebound lobe stays above the release level), so hysteresis
+    alone merges all three into one event; each new rise of the force starts a collision of
+    its own: three collisions, onsets within 10 ms of the truth, each isolated on its own window
+    at the true contact point (the front face, x = 0.27 m, 2 cm off centre) with the force's
+    direction in the body (the vehicle yaws between the hits)."""
+    def wrench(t: float) -> np.ndarray:
+        f = np.zeros(6)
+        f[0] = -sum(float(half_sine(np.array([t]), h, 0.006, 150.0)[0]) for h in BOUNCES)
+        f[1] = 0.05 * f[0]  # a little friction sideways, so that the point is not on an axis
+        f[3:] = np.cross([0.27, 0.02, 0.0], f[:3])
+        return f
+
+    tr = simulate(hummingbird, 7.0, DT, wrench, breaks=[*BOUNCES, *(h + 0.006 for h in BOUNCES)],
+                  rtol=1e-7, atol=1e-8, max_step=0.02)
+    est = _estimate(hummingbird, tr, rng)
+    det = detect(est, mass=hummingbird.mass, attitude=tr.attitude, velocity=tr.velocity)
+    from wrenchid.detect.segment import hysteresis
+    from wrenchid.detect.signals import over
+
+    keep = over(det.hp, 0.5 * det.f_c) | det.cd
+    merged = hysteresis(det.cd, keep, round(0.25 / DT))
+    assert len(merged) == 1  # what grouping by the high-pass alone gives
+    hits = [e for e in det.events if e.kind == "collision"]
+    assert [e.kind for e in det.events] == ["collision"] * 3
+    for e, h in zip(hits, BOUNCES, strict=True):
+        assert abs(e.t_start - h) <= 0.010, (e.t_start, h)
+        assert e.t_start < e.t_end < h + 0.6
+    iso = isolate(det, est, hummingbird, attitude=tr.attitude, position=tr.position)
+    for e in hits:
+        c = iso.by_event()[e.id]
+        np.testing.assert_allclose(c.point[:2], [0.27, 0.02], atol=0.005)
+        true_dir = np.array([-1.0, -0.05, 0.0]) / np.hypot(1.0, 0.05)
+        assert np.degrees(np.arccos(np.clip(c.normal_body @ true_dir, -1, 1))) < 1.0
+        assert not c.flags
+
+
+LOAD_ON = (2.0, 4.4)  # s: the payload hangs on between these
+
+
+@pytest.fixture(scope="module")
+def payload_flights(hummingbird: Vehicle) -> dict[str, object]:
+    """Hover 6 s at 500 Hz; a payload of 0.5 N or 1 N (a weight: vertical in the world) hung
+    from 2 s to 4.4 s, under the body origin or 8 cm forward and 5 cm to the right of it (a CoG
+    offset, which tilts the vehicle under it)."""
+    from _wrench_truth import payload_wrench
+
+    kw = {"rtol": 1e-7, "atol": 1e-8, "max_step": 0.02}
+    out: dict[str, object] = {"free": simulate(hummingbird, 6.0, 2 * DT, **kw)}
+    for weight in (0.5, 1.0):
+        for name, point in (("centre", (0.0, 0.0, 0.03)), ("offset", (0.08, 0.05, 0.03))):
+            out[f"{weight}-{name}"] = simulate(
+                hummingbird, 6.0, 2 * DT, state_wrench=payload_wrench(weight, *LOAD_ON, point),
+                breaks=list(LOAD_ON), **kw)
+    return out
+
+
+@pytest.mark.parametrize("weight", [0.5, 1.0])
+@pytest.mark.parametrize("where", ["centre", "offset"])
+def test_a_payload_is_one_load_event(hummingbird: Vehicle, payload_flights: dict[str, object],
+                                     weight: float, where: str) -> None:
+    """A payload attached in hover and released 4 s later: one ``load`` event from the step to
+    the release (within 20 ms of each), no collision, no contact; its force (world: straight
+    down, the weight, within 3 %) and its attachment point on the hull's bottom face (the line of
+    action through the torque, within 1 cm of the truth)."""
+    tr = payload_flights[f"{weight}-{where}"]
+    est = _estimate(hummingbird, tr, np.random.default_rng(7))
+    det = detect(est, mass=hummingbird.mass, attitude=tr.attitude,  # type: ignore[attr-defined]
+                 velocity=tr.velocity)  # type: ignore[attr-defined]
+    assert [e.kind for e in det.events] == ["load"], [(e.kind, e.t_start) for e in det.events]
+    ev = det.events[0]
+    assert abs(ev.t_start - LOAD_ON[0]) <= 0.02 and abs(ev.t_end - LOAD_ON[1]) <= 0.02
+    assert ev.peak_force == pytest.approx(weight, rel=0.03)
+    c = isolate(det, est, hummingbird, attitude=tr.attitude).by_event()[ev.id]  # type: ignore[attr-defined]
+    np.testing.assert_allclose(c.force_world, [0.0, 0.0, weight], atol=0.03 * weight)
+    point = (0.0, 0.0, 0.03) if where == "centre" else (0.08, 0.05, 0.03)
+    np.testing.assert_allclose(c.point, point, atol=0.01)
+    assert np.all(np.isnan(c.normal)) and np.all(np.isnan(c.plane_point))
+
+
+@pytest.mark.parametrize("weight", [0.5, 1.0])
+def test_a_payload_does_not_raise_the_thresholds(hummingbird: Vehicle,
+                                                 payload_flights: dict[str, object],
+                                                 weight: float) -> None:
+    """Without floors, f_k and f_c are pure noise statistics: with the payload on for 40 % of
+    the flight they stay within 20 % of the same flight without it (a spread pooled over the
+    flight would put f_k above the payload's weight: the 1 N load raised it fivefold)."""
+    cfg = DetectorConfig(floor_fraction=0.0)
+    dets = {}
+    for name in ("free", f"{weight}-centre"):
+        tr = payload_flights[name]
+        est = _estimate(hummingbird, tr, np.random.default_rng(7))
+        dets[name] = detect(est, cfg, mass=hummingbird.mass,
+                            attitude=tr.attitude)  # type: ignore[attr-defined]
+    free, loaded = dets["free"], dets[f"{weight}-centre"]
+    assert loaded.f_k == pytest.approx(free.f_k, rel=0.2)
+    np.testing.assert_allclose(loaded.f_c, free.f_c, rtol=0.2)
+    assert loaded.f_k < 0.2 * weight
+
+
+def test_a_collision_on_top_of_a_load_is_found(hummingbird: Vehicle) -> None:
+    """A 1 N load from 2 s to 6 s and a 6 N, 15 ms impact at 4 s while it hangs: one load and one
+    collision (onset within 10 ms); the release is part of the load, not a collision."""
+    from _wrench_truth import payload_wrench
+
+    def impact(t: float) -> np.ndarray:
+        f = np.zeros(6)
+        f[1] = float(half_sine(np.array([t]), 4.0, 0.015, 6.0)[0])
+        f[3:] = np.cross([0.0, -0.27, 0.0], f[:3])
+        return f
+
+    tr = simulate(hummingbird, 7.0, DT, impact, breaks=[2.0, 4.0, 4.015, 6.0], rtol=1e-7,
+                  atol=1e-8, max_step=0.02,
+                  state_wrench=payload_wrench(1.0, 2.0, 6.0, (0.0, 0.0, 0.03)))
+    est = _estimate(hummingbird, tr, np.random.default_rng(3))
+    det = detect(est, mass=hummingbird.mass, attitude=tr.attitude)
+    kinds = [(e.kind, round(e.t_start, 3)) for e in det.events]
+    assert [k for k, _ in kinds] == ["load", "collision"], kinds
+    assert abs(det.events[1].t_start - 4.0) <= 0.010
+    assert abs(det.events[0].t_end - 6.0) <= 0.02
+
+
+def test_a_held_push_sideways_is_a_contact_not_a_load() -> None:
+    """A 2 N step pushing the vehicle sideways and held 2 s: a surface, not a weight (a load pulls
+    within 60° of straight down): a collision at the onset and a contact, no load."""
+    n = 6000
+    t = np.arange(n) * DT
+    force = np.zeros((n, 3))
+    force[(t >= 2.0) & (t < 4.0), 1] = 2.0
+    force = first_order_lowpass(force, 50.0, DT)
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    det = detect(synthetic(force), DetectorConfig(f_c=0.3, f_k=0.5), attitude=q)
+    assert [e.kind for e in det.events] == ["collision", "contact"], det.events
+    down = detect(synthetic(force[:, [2, 0, 1]]), DetectorConfig(f_c=0.3, f_k=0.5), attitude=q)
+    assert [e.kind for e in down.events] == ["load"]
+
+
+def test_thresholds_say_where_they_came_from(hummingbird: Vehicle) -> None:
+    """Detection.sources: ``given`` for thresholds in the config, ``automatic from this flight``
+    for the others; with_vehicle_thresholds takes the vehicle file's detector section when it
+    was measured with the same high-pass and K_I,f, and says why not otherwise."""
+    from wrenchid.detect import with_vehicle_thresholds
+    from wrenchid.vehicle import DetectorSection
+
+    force = 0.01 * np.random.default_rng(1).normal(size=(5000, 3))
+    det = detect(synthetic(force), DetectorConfig(f_c=0.3))
+    assert det.sources == {"f_c": "given", "f_k": "automatic from this flight"}
+    section = DetectorSection(f_c=np.array([0.1, 0.2, 0.3]), f_k=0.4, k_sigma=6.0,
+                              highpass="butter", order=2, cutoff_hz=2.0,
+                              k_force=np.array([50.0, 50.0, 50.0]))
+    veh = replace(hummingbird, detector=section)
+    cfg, sources, notes = with_vehicle_thresholds(DetectorConfig(f_k=0.9), veh, 50.0)
+    assert cfg.f_c == (0.1, 0.2, 0.3) and cfg.f_k == 0.9 and not notes
+    assert sources == {"f_c": "vehicle file", "f_k": "option"}
+    cfg, sources, notes = with_vehicle_thresholds(DetectorConfig(cutoff_hz=5.0), veh, 50.0)
+    assert cfg.f_c is None and sources == {} and "cutoff 2 Hz, not 5 Hz" in notes[0]
+    cfg, _, notes = with_vehicle_thresholds(DetectorConfig(), veh, 40.0)
+    assert cfg.f_c is None and "K_I,f" in notes[0]

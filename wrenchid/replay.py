@@ -39,7 +39,13 @@ from numpy.typing import NDArray
 
 from wrenchid import __version__
 from wrenchid.align import Flight, align
-from wrenchid.detect import Detection, DetectorConfig, detect
+from wrenchid.detect import (
+    EVENT_KINDS,
+    Detection,
+    DetectorConfig,
+    detect,
+    with_vehicle_thresholds,
+)
 from wrenchid.digest import file_sha256
 from wrenchid.errors import ConfigError, StreamMissing
 from wrenchid.estimate import (
@@ -47,9 +53,11 @@ from wrenchid.estimate import (
     TORQUE_MODELS,
     BiasReport,
     ControlWrench,
+    DragCompensation,
     EstimatorGains,
     WrenchEstimate,
     bias_report,
+    compensate_drag,
     estimate,
     estimator_input,
 )
@@ -109,6 +117,8 @@ class ReplayOptions:
         strict: reader warnings become errors.
         latency: ``{stream: seconds}``: known delays of streams (e.g. ESC telemetry stamped on
             receipt); their stamps are moved earlier by that much before alignment.
+        drag: subtract the vehicle file's drag model (``drag``, ``rotor_drag``; air velocity =
+            ground velocity) from f̂_e before detection and isolation.
     """
 
     method: str = "hybrid"
@@ -123,6 +133,7 @@ class ReplayOptions:
     rate_hz: float | None = None
     strict: bool = False
     latency: tuple[tuple[str, float], ...] = ()
+    drag: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -159,7 +170,7 @@ class ReplayOptions:
                           "min_hit_fraction": self.isolation.min_hit_fraction},
             "topics": list(self.topics), "frame": self.frame, "start_s": self.start_s,
             "end_s": self.end_s, "rate_hz": self.rate_hz, "strict": self.strict,
-            "latency_s": dict(self.latency),
+            "latency_s": dict(self.latency), "drag": self.drag,
         }
 
 
@@ -181,6 +192,9 @@ class ReplayResult:
         warnings: messages for the user.
         log_sha256: sha256 of the log (of every file, for a directory), hashed while the log
             was processed.
+        drag: the drag model removed from the estimate before detection and isolation, or
+            None (no drag coefficients, no velocity, or ``options.drag`` off); ``estimate``
+            is the estimate before it was removed.
     """
 
     log: Path
@@ -195,6 +209,7 @@ class ReplayResult:
     bias: BiasReport
     warnings: tuple[str, ...] = ()
     log_sha256: str = ""
+    drag: DragCompensation | None = None
 
 
 def _require_streams(rec: Any, log: Path) -> None:
@@ -276,15 +291,24 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
     valid = flight.valid_all(used)
     velocity = flight.data.get("velocity")
     position = flight.data.get("position")
-    det = detect(est, opts.detector, mass=vehicle.mass, attitude=inp.attitude,
-                 velocity=velocity, position=position, valid=valid)
-    iso = isolate(det, est, vehicle, attitude=inp.attitude, position=position,
+    drag = compensate_drag(est, vehicle, flight, inp.attitude) if opts.drag else None
+    est_free = est if drag is None else drag.estimate  # drag removed
+    if drag is not None:
+        valid = valid & drag.valid
+    det_cfg, given, threshold_notes = with_vehicle_thresholds(opts.detector, vehicle,
+                                                              opts.gains.k_force)
+    det = detect(est_free, det_cfg, mass=vehicle.mass, attitude=inp.attitude,
+                 velocity=velocity, position=position, valid=valid,
+                 drag_rate=None if drag is None else drag.rate)
+    det = replace(det, sources={**det.sources, **given})
+    iso = isolate(det, est_free, vehicle, attitude=inp.attitude, position=position,
                   config=opts.isolation)
     bias = bias_report(est, det.free_flight())
 
     warnings: list[str] = [i.message for i in flight.issues]
     warnings.extend(repaired)
     warnings.extend(control.notes)
+    warnings.extend(threshold_notes)
     bad = int(np.count_nonzero(~valid))
     if bad:
         warnings.append(f"{bad} samples ({bad / len(flight):.1%}) fall in gaps of "
@@ -305,7 +329,7 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
         warnings.append("no free-flight samples: the bias report is empty")
     warnings.extend(plausibility_warnings(control.tau, bias, vehicle))
     return ReplayResult(path, log_format, vehicle, opts, flight, control, est, det, iso, bias,
-                        tuple(warnings))
+                        tuple(warnings), drag=drag)
 
 
 FloatArray = NDArray[np.float64]
@@ -563,13 +587,14 @@ def _run_json(result: ReplayResult, out: Path | None = None) -> dict[str, Any]:
                            "streams": list(result.control.streams),
                            "torque_model": result.options.torque_model},
         "thresholds": {"f_c": det.f_c.tolist(), "f_k": det.f_k,
+                       "sources": dict(det.sources), "noise": dict(det.noise),
+                       "drag_model": None if result.drag is None else result.drag.describe(),
                        "noise_sigma_hp": det.sigma.tolist(),
                        "t_k": det.config.t_k, "highpass": det.config.highpass,
                        "order": det.config.order, "cutoff_hz": det.config.cutoff_hz},
         "free_flight_bias": result.bias.to_dict(),
         "events": events,
-        "counts": {k: sum(1 for e in det.events if e.kind == k)
-                   for k in ("collision", "contact", "wind", "takeoff", "landing")},
+        "counts": {k: sum(1 for e in det.events if e.kind == k) for k in EVENT_KINDS},
         "packages": _versions(),
         "warnings": list(result.warnings),
     }

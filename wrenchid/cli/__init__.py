@@ -27,6 +27,7 @@ COMMANDS: tuple[str, ...] = (
     "wrenchid.cli.demo_cmd",
     "wrenchid.cli.batch_cmd",
     "wrenchid.cli.export_cmd",
+    "wrenchid.cli.calibrate_cmd",
 )
 """Modules that each add one command to the typer application (:mod:`wrenchid.cli.app`)
 through ``register(app)``."""
@@ -143,6 +144,10 @@ FLAGS: dict[str, str] = {
     "allow_prior": "--allow-prior",
     "pwm_range": "--pwm-range",
     "target": "--to",
+    "detector": "--detector",
+    "k_sigma": "--k-sigma",
+    "margin": "--margin",
+    "logs": "FREE_FLIGHT_LOG",
 }
 """Library parameter name -> the option that sets it. Library messages name a parameter in
 backquotes (```topics``` ...); :func:`cli_text` shows the option instead."""

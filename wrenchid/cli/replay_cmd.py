@@ -27,14 +27,18 @@ DETECTOR_KEYS: dict[str, str] = {
     "t_k": "t_k",
     "k_sigma": "k_sigma",
     "floor": "floor_fraction",
+    "noise_window": "noise_window",
     "release": "release_ratio",
     "separation": "min_separation",
+    "load_ratio": "load_ratio",
+    "load_lean": "load_max_lean",
     "landed_fraction": "landed_fraction",
     "landed_time": "landed_min_time",
     "landed_speed": "landed_max_speed",
     "landed_lean": "landed_max_lean",
     "ground_onset": "ground_onset_fraction",
     "aero_speed": "aero_speed",
+    "max_wind": "max_wind",
     "touchdown_lookback": "touchdown_lookback",
     "touchdown_height": "touchdown_height",
     "settle": "settle_s",
@@ -101,9 +105,13 @@ def summary(result: ReplayResult, out: Path) -> str:
         f"{fl.rate_hz:.1f} Hz, {fl.t[0]:.3f} to {fl.t[-1]:.3f} s",
         f"estimator:  {est.method}, K_I,f {est.gains.k_force.tolist()} 1/s, K_I,m "
         f"{est.gains.k_torque.tolist()} 1/s, control wrench from {result.control.source}",
-        f"thresholds: f_c {[round(x, 4) for x in det.f_c.tolist()]} N, f_k {det.f_k:.4g} N, "
+        f"thresholds: f_c {[round(x, 4) for x in det.f_c.tolist()]} N "
+        f"({det.sources.get('f_c', '?')}), f_k {det.f_k:.4g} N ({det.sources.get('f_k', '?')}), "
         f"T_k {det.config.t_k:g} s, high-pass {det.config.highpass} order "
         f"{det.config.order} at {det.config.cutoff_hz:g} Hz",
+        "drag model: " + ("none (the vehicle file has no drag, rotor_drag)"
+                          if result.drag is None and result.options.drag
+                          else "off" if result.drag is None else result.drag.describe()),
     ]
     b = result.bias
     if b.n_samples:
@@ -154,10 +162,12 @@ def register(app: typer.Typer) -> None:
         detector: Annotated[list[str] | None, typer.Option(
             "--detector", metavar="KEY=VALUE",
             help="Detector setting, repeatable: type (butter|bessel), order, cutoff (Hz), "
-            "f_c (N, one or x,y,z), f_k (N), t_k (s), k_sigma, floor, release, separation (s), "
-            "landed_fraction, landed_time (s), landed_speed (m/s), landed_lean (deg), "
-            "ground_onset, "
-            "aero_speed (m/s), touchdown_lookback (s), touchdown_height (m), settle (s).")] = None,
+            "f_c (N, one or x,y,z), f_k (N), t_k (s), k_sigma, floor, noise_window (s), release, "
+            "separation (s), load_ratio, load_lean (deg), landed_fraction, landed_time (s), "
+            "landed_speed (m/s), landed_lean (deg), ground_onset, aero_speed (m/s), "
+            "max_wind (m/s), touchdown_lookback (s), touchdown_height (m), settle (s). "
+            "Thresholds not given come from the vehicle file's detector: section (wrenchid "
+            "calibrate), else from this flight's noise.")] = None,
         topic: TopicOpt = None,
         frame: FrameOpt = "auto",
         start: Annotated[float | None, typer.Option(
@@ -171,9 +181,12 @@ def register(app: typer.Typer) -> None:
             help="Known delay of a stream's stamps (e.g. rotor_speed=0.002 for ESC telemetry "
             "stamped on receipt); repeatable.")] = None,
         strict: StrictOpt = False,
+        no_drag: Annotated[bool, typer.Option(
+            "--no-drag", help="Do not subtract the vehicle file's drag model (drag, "
+            "rotor_drag) from the estimate before detection.")] = False,
     ) -> None:
-        """Estimate the external wrench, detect collisions, contacts, takeoff and landing, and
-        locate the contacts on the hull and in the world."""
+        """Estimate the external wrench, detect collisions, loads, contacts, takeoff and
+        landing, and locate the contacts on the hull and in the world."""
         from wrenchid.estimate import EstimatorGains
         from wrenchid.replay import ReplayOptions, run_replay, write_replay
         from wrenchid.vehicle import load_vehicle
@@ -184,7 +197,7 @@ def register(app: typer.Typer) -> None:
             method=estimator, gains=gains, torque_model=torque_model,
             detector=parse_detector(detector), topics=tuple(topic or ()), frame=frame,
             start_s=start, end_s=end, rate_hz=rate, strict=strict,
-            latency=parse_latency(latency),
+            latency=parse_latency(latency), drag=not no_drag,
         )
         veh = load_vehicle(vehicle)
         result = run_replay(log, veh, opts)

@@ -43,9 +43,19 @@ Modules: :mod:`~wrenchid.detect.config`, :mod:`~wrenchid.detect.signals`,
 
 from __future__ import annotations
 
-from wrenchid.detect.config import EVENT_KINDS, HIGHPASS_TYPES, DetectorConfig, HighpassType
+from wrenchid.detect.config import (
+    EVENT_KINDS,
+    HIGHPASS_TYPES,
+    THRESHOLD_AUTOMATIC,
+    THRESHOLD_GIVEN,
+    THRESHOLD_OPTION,
+    THRESHOLD_VEHICLE,
+    DetectorConfig,
+    HighpassType,
+    with_vehicle_thresholds,
+)
 from wrenchid.detect.core import detect
-from wrenchid.detect.events import THRESHOLD_AUTOMATIC, THRESHOLD_GIVEN, Detection, Event
+from wrenchid.detect.events import Detection, Event
 from wrenchid.detect.signals import DetectorSample, StreamingDetector, detector_signals
 
 __all__ = [
@@ -53,6 +63,8 @@ __all__ = [
     "HIGHPASS_TYPES",
     "THRESHOLD_AUTOMATIC",
     "THRESHOLD_GIVEN",
+    "THRESHOLD_OPTION",
+    "THRESHOLD_VEHICLE",
     "Detection",
     "DetectorConfig",
     "DetectorSample",
@@ -61,4 +73,5 @@ __all__ = [
     "StreamingDetector",
     "detect",
     "detector_signals",
+    "with_vehicle_thresholds",
 ]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
@@ -14,16 +14,36 @@ from wrenchid.errors import ConfigError
 from wrenchid.frames import GRAVITY
 
 if TYPE_CHECKING:
-    from wrenchid.vehicle import Vehicle
+    from wrenchid.vehicle import DetectorSection, Vehicle
 
-__all__ = ["EVENT_KINDS", "HIGHPASS_TYPES", "DetectorConfig", "HighpassType"]
+__all__ = [
+    "EVENT_KINDS",
+    "HIGHPASS_TYPES",
+    "THRESHOLD_AUTOMATIC",
+    "THRESHOLD_GIVEN",
+    "THRESHOLD_OPTION",
+    "THRESHOLD_VEHICLE",
+    "DetectorConfig",
+    "HighpassType",
+    "with_vehicle_thresholds",
+]
 
 FloatArray = NDArray[np.float64]
+ArrayLikeFloat = float | FloatArray
 
 HighpassType = Literal["butter", "bessel"]
 HIGHPASS_TYPES: tuple[str, ...] = get_args(HighpassType)
 EVENT_KINDS: tuple[str, ...] = ("collision", "contact", "load", "wind", "takeoff", "landing")
 """Every event kind, in the order of the counts in ``run.json``."""
+
+THRESHOLD_AUTOMATIC = "automatic from this flight"
+"""Source of a threshold the detector took from the flight's own noise."""
+THRESHOLD_GIVEN = "given"
+"""Source of a threshold set in the :class:`DetectorConfig` (the caller says where from)."""
+THRESHOLD_OPTION = "option"
+"""Source of a threshold the user set for this run."""
+THRESHOLD_VEHICLE = "vehicle file"
+"""Source of a threshold from the vehicle file's ``detector:`` section."""
 
 
 def _positive(name: str, value: object, unit: str, *, allow_zero: bool = False) -> float:
@@ -219,3 +239,53 @@ class DetectorConfig:
             "touchdown_lookback": self.touchdown_lookback,
             "touchdown_height": self.touchdown_height, "settle_s": self.settle_s,
         }
+
+
+def _section_mismatch(cfg: DetectorConfig, section: DetectorSection,
+                      k_force: NDArray[np.float64]) -> str | None:
+    """What differs between the filter and gain a section was measured with and these."""
+    if section.highpass is not None and section.highpass != cfg.highpass:
+        return f"high-pass {section.highpass}, not {cfg.highpass}"
+    if section.order is not None and section.order != cfg.order:
+        return f"high-pass order {section.order}, not {cfg.order}"
+    if section.cutoff_hz is not None and not math.isclose(section.cutoff_hz, cfg.cutoff_hz,
+                                                          rel_tol=1e-6):
+        return f"cutoff {section.cutoff_hz:g} Hz, not {cfg.cutoff_hz:g} Hz"
+    if section.k_force is not None and not np.allclose(section.k_force, k_force, rtol=1e-6):
+        return (f"K_I,f {[float(x) for x in section.k_force]} 1/s, not "
+                f"{[float(x) for x in k_force]} 1/s")
+    return None
+
+
+def with_vehicle_thresholds(cfg: DetectorConfig, vehicle: Vehicle, k_force: ArrayLikeFloat
+                            ) -> tuple[DetectorConfig, dict[str, str], list[str]]:
+    """The thresholds a run uses: those set in ``cfg`` (``option``), else the vehicle file's
+    ``detector:`` section (``vehicle file``) when it was measured with the same high-pass and
+    force gain, else none (the detector takes them from the flight).
+
+    Args:
+        cfg: the run's settings.
+        vehicle: the vehicle, with its ``detector`` section or None.
+        k_force: (3,) the run's force-estimator gains K_I,f (1/s).
+
+    Returns:
+        ``(settings, {"f_c": source, "f_k": source} for the thresholds set, notes)``: the notes
+        say why a section was not used.
+    """
+    sources = {k: THRESHOLD_OPTION for k in ("f_c", "f_k") if getattr(cfg, k) is not None}
+    section = vehicle.detector
+    if section is None or len(sources) == 2:
+        return cfg, sources, []
+    why = _section_mismatch(cfg, section, np.broadcast_to(np.asarray(k_force, float), (3,)))
+    if why is not None:
+        return cfg, sources, [
+            f"the vehicle file's detector thresholds were measured with {why}: not used, "
+            "thresholds from this flight instead (run wrenchid calibrate with these settings)"]
+    kw: dict[str, Any] = {}
+    if cfg.f_c is None and section.f_c is not None:
+        kw["f_c"] = tuple(float(x) for x in section.f_c)
+        sources["f_c"] = THRESHOLD_VEHICLE
+    if cfg.f_k is None and section.f_k is not None:
+        kw["f_k"] = float(section.f_k)
+        sources["f_k"] = THRESHOLD_VEHICLE
+    return (replace(cfg, **kw) if kw else cfg), sources, []

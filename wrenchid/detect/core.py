@@ -92,7 +92,7 @@ def detect(
     hp, norm = highpass_norm(force, dt, cfg)
     flying = np.ones(n, dtype=bool) if phase is None else phase.flying
     quiet = flying & usable if phase is None else flying & usable & ~phase.quarantine
-    th = thresholds(cfg, hp, norm, quiet, dt, weight)
+    th = thresholds(cfg, force, hp, norm, quiet, dt, weight)
     resolved = replace(cfg, f_c=(float(th.f_c[0]), float(th.f_c[1]), float(th.f_c[2])),
                        f_k=th.f_k)
     cd, cd0, contact = threshold_flags(hp, norm, th.f_c, th.f_k, resolved.contact_samples(dt))
@@ -101,7 +101,7 @@ def detect(
         flying = phase.flying
         quiet = flying & usable & ~phase.quarantine
     sig = FlightSignals(est.t, force, hp, norm, cd, quiet, th.f_c, th.f_k,
-                        np.asarray(est.gains.k_force, dtype=float), dt, q)
+                        np.asarray(est.gains.k_force, dtype=float), dt, q, th.level_norm)
     aero = Aero(vel, q, rate) if vel is not None and q is not None else None
     events: list[Event] = flight_events(sig, resolved, aero)
     if phase is not None:

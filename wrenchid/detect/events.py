@@ -10,17 +10,20 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from wrenchid.detect.config import DetectorConfig
+from wrenchid.detect.config import (
+    THRESHOLD_AUTOMATIC,
+    THRESHOLD_GIVEN,
+    THRESHOLD_OPTION,
+    THRESHOLD_VEHICLE,
+    DetectorConfig,
+)
 
-__all__ = ["THRESHOLD_AUTOMATIC", "THRESHOLD_GIVEN", "Detection", "Event"]
+__all__ = ["THRESHOLD_AUTOMATIC", "THRESHOLD_GIVEN", "THRESHOLD_OPTION", "THRESHOLD_VEHICLE",
+           "Detection", "Event"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-THRESHOLD_AUTOMATIC = "automatic from this flight"
-"""Source of a threshold the detector took from the flight's own noise."""
-THRESHOLD_GIVEN = "given"
-"""Source of a threshold set in the :class:`DetectorConfig` (the caller says where from)."""
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,10 @@ windows evenly spread over the flight. With fewer than :data:`MIN_WINDOWS` usabl
 very short flight) the pooled robust spread of the free samples is used instead.
 
 Thresholds left unset (:func:`thresholds`): f_c,i = k_σ σ_i with σ_i the windowed spread of
-the high-pass force hp_i, and f_k = level + k_σ σ of ‖f̂_e‖; each at least ``floor_fraction``
-(f_c) or twice that (f_k) of the weight when the mass is known.
+the high-pass force hp_i, and f_k = level + k_σ σ_f with the level that of ‖f̂_e‖ and σ_f the
+largest windowed spread of the components f̂_e,i (noise along the bias raises ‖f̂_e‖ by as much;
+the spread of the norm itself changes with the force it sits on, a load's for instance). Each
+is at least ``floor_fraction`` (f_c) or twice that (f_k) of the weight when the mass is known.
 """
 
 from __future__ import annotations
@@ -29,10 +31,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wrenchid.detect.config import DetectorConfig
-from wrenchid.detect.events import THRESHOLD_AUTOMATIC, THRESHOLD_GIVEN
+from wrenchid.detect.config import THRESHOLD_AUTOMATIC, THRESHOLD_GIVEN, DetectorConfig
 
 __all__ = [
+    "LEVEL_QUANTILE",
     "MAD_TO_SIGMA",
     "MIN_WINDOWS",
     "STAT_SAMPLES",
@@ -41,6 +43,7 @@ __all__ = [
     "robust_sigma",
     "thresholds",
     "window_stats",
+    "window_values",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -79,8 +82,10 @@ def robust_sigma(x: FloatArray) -> float:
     return float(MAD_TO_SIGMA * np.median(np.abs(x - np.median(x))))
 
 
-def window_stats(x: FloatArray, mask: BoolArray | None, window_n: int) -> WindowStats:
-    """:class:`WindowStats` of ``x`` (n,) over the samples where ``mask`` is True.
+def window_values(x: FloatArray, mask: BoolArray | None, window_n: int
+                  ) -> tuple[FloatArray, FloatArray]:
+    """``(levels, spreads)`` of the usable windows of ``x`` (see the module docstring): each
+    window's median and 1.4826 × its median absolute deviation about it.
 
     Args:
         x: (n,) signal.
@@ -91,15 +96,11 @@ def window_stats(x: FloatArray, mask: BoolArray | None, window_n: int) -> Window
     w = max(2, int(window_n))
     ok = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     k = n // w
-    if k:
-        good = ok[: k * w].reshape(k, w)
-        usable = np.flatnonzero(good.sum(axis=1) >= (w + 1) // 2)
-        step = max(1, math.ceil(usable.size * w / STAT_SAMPLES))
-        usable = usable[::step]
-    else:
-        usable = np.zeros(0, dtype=np.int64)
-    if usable.size < MIN_WINDOWS:
-        return _pooled(x, ok)
+    if not k:
+        return np.zeros(0), np.zeros(0)
+    good = ok[: k * w].reshape(k, w)
+    usable = np.flatnonzero(good.sum(axis=1) >= (w + 1) // 2)
+    usable = usable[:: max(1, math.ceil(usable.size * w / STAT_SAMPLES))]
     spreads = np.empty(usable.size)
     levels = np.empty(usable.size)
     for i, j in enumerate(usable.tolist()):
@@ -107,8 +108,23 @@ def window_stats(x: FloatArray, mask: BoolArray | None, window_n: int) -> Window
         med = float(np.median(seg))
         levels[i] = med
         spreads[i] = MAD_TO_SIGMA * float(np.median(np.abs(seg - med)))
+    return levels, spreads
+
+
+def window_stats(x: FloatArray, mask: BoolArray | None, window_n: int) -> WindowStats:
+    """:class:`WindowStats` of ``x`` (n,) over the samples where ``mask`` is True.
+
+    Args:
+        x: (n,) signal.
+        mask: (n,) samples that may be used (free flight), or None for all.
+        window_n: window length (samples), at least 2.
+    """
+    levels, spreads = window_values(x, mask, window_n)
+    if levels.size < MIN_WINDOWS:
+        return _pooled(x, np.ones(x.shape[0], dtype=bool) if mask is None
+                       else np.asarray(mask, dtype=bool))
     return WindowStats(float(np.median(spreads)), float(np.quantile(levels, LEVEL_QUANTILE)),
-                       int(usable.size))
+                       int(levels.size))
 
 
 def _pooled(x: FloatArray, ok: BoolArray) -> WindowStats:
@@ -128,7 +144,7 @@ class Thresholds:
         f_k: CD0 threshold (N).
         sigma_hp: (3,) windowed noise spread of hp per axis (N).
         level_norm: free-flight level of ‖f̂_e‖ (N).
-        sigma_norm: windowed noise spread of ‖f̂_e‖ (N).
+        sigma_norm: the largest windowed noise spread of the components of f̂_e (N).
         windows: windows the statistics came from (0: pooled, a short flight).
         sources: ``{"f_c": ..., "f_k": ...}``: given, or automatic from this flight.
     """
@@ -147,12 +163,13 @@ class Thresholds:
                 "sigma_norm": self.sigma_norm, "windows": self.windows}
 
 
-def thresholds(cfg: DetectorConfig, hp: FloatArray, norm: FloatArray, quiet: BoolArray,
-               dt: float, weight: float | None) -> Thresholds:
+def thresholds(cfg: DetectorConfig, force: FloatArray, hp: FloatArray, norm: FloatArray,
+               quiet: BoolArray, dt: float, weight: float | None) -> Thresholds:
     """The thresholds of ``cfg``, the unset ones from the windowed noise of the quiet samples.
 
     Args:
         cfg: the settings (explicit f_c, f_k are kept).
+        force: (n, 3) f̂_e (N).
         hp: (n, 3) high-pass force (N).
         norm: (n,) ‖f̂_e‖ (N).
         quiet: (n,) free-flight samples the statistics may use.
@@ -163,6 +180,8 @@ def thresholds(cfg: DetectorConfig, hp: FloatArray, norm: FloatArray, quiet: Boo
     stats_hp = [window_stats(hp[:, j], quiet, window_n) for j in range(3)]
     sigma = np.array([s.sigma for s in stats_hp])
     stats_norm = window_stats(norm, quiet, window_n)
+    stats_f = [window_stats(force[:, j], quiet, window_n) for j in range(3)]
+    sigma_f = max(st.sigma for st in stats_f)
     sources = {}
     if cfg.f_c is not None:
         f_c = np.array(cfg.f_c, dtype=float)
@@ -177,10 +196,10 @@ def thresholds(cfg: DetectorConfig, hp: FloatArray, norm: FloatArray, quiet: Boo
         f_k = float(cfg.f_k)
         sources["f_k"] = THRESHOLD_GIVEN
     else:
-        f_k = stats_norm.level + cfg.k_sigma * stats_norm.sigma
+        f_k = stats_norm.level + cfg.k_sigma * sigma_f
         if weight is not None:
             f_k = max(f_k, 2.0 * cfg.floor_fraction * weight)
         f_k = max(f_k, 1e-6)
         sources["f_k"] = THRESHOLD_AUTOMATIC
-    return Thresholds(f_c, f_k, sigma, stats_norm.level, stats_norm.sigma,
+    return Thresholds(f_c, f_k, sigma, stats_norm.level, sigma_f,
                       min(s.windows for s in (*stats_hp, stats_norm)), sources)

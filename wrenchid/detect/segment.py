@@ -19,14 +19,18 @@ chattering touch) stay one collision.
 settles within five estimator time constants at a level held for T_k, at least ``load_ratio``
 of its largest rise (an impact's falls back; a pressed contact after an impact is much smaller
 than the impact) and steady there, and the held step is at least f_k. The load event runs from
-the step to its release: a later step back to within ``release_ratio`` of the level before the
-load (a release step is part of the load event, not a collision), the force falling back
-slowly, or the end of the flying phase. A step to another level ends one load and starts the
+the step to its release: the force falling back below ``release_ratio`` of the load at a later
+candidate (the release step is part of the load event, not a collision), or slowly, or the end
+of the flying phase. A step to another level ends one load and starts the
 next. Candidates that are not held steps stay collisions, also while a load is attached; and
 the load's force (through the estimator dynamics) is removed before the contact/wind
 segmentation, so that it is not also a contact and a contact on top of it is still found.
+Likewise the candidate at the end of any held force (a push let go: ‖f̂_e‖ falls from at least
+f_k to below the release level without first rising over it) is no impact and no collision.
 
-**Contact or wind.** A CD0 run in which the contact signal fired (a force held above f_k for
+**Contact or wind.** The force-magnitude runs are measured from the free-flight level of
+‖f̂_e‖ (a steady wind, a bias): their release level lies ``release_ratio`` of the way from that
+level to f_k. A CD0 run in which the contact signal fired (a force held above f_k for
 T_k) is a ``contact``, a shorter one a low-frequency disturbance, ``wind`` (unless it is only
 the magnitude of an impact already reported as a collision). A held run during which the
 vehicle moves against the force faster than ``aero_speed`` is aerodynamic drag, ``wind``;
@@ -77,6 +81,8 @@ class FlightSignals:
         k_force: (3,) force-estimator gains K_I,f (1/s).
         dt: sample interval (s).
         attitude: (n, 4) quaternions, body to world NED, or None.
+        level: free-flight level of ‖f̂_e‖ (N): the force-magnitude events are measured from it
+            (their release level is ``release_ratio`` of the way from it to f_k).
     """
 
     t: FloatArray
@@ -90,6 +96,7 @@ class FlightSignals:
     k_force: FloatArray
     dt: float
     attitude: FloatArray | None = None
+    level: float = 0.0
 
     @property
     def settle_n(self) -> int:
@@ -108,14 +115,16 @@ class Group:
 
 @dataclass(frozen=True, eq=False)
 class Load:
-    """A load: samples ``start..end``; ``base`` the force before it, ``delta`` its force (N,
-    body FRD)."""
+    """A load: samples ``start..end``; ``base`` the force before it (N, body FRD), ``delta``
+    its force (N): in the world frame (NED) when ``world`` (a weight stays vertical while the
+    vehicle tilts under it), else in the body frame (attitude unknown)."""
 
     start: int
     end: int
     detect: int
     base: FloatArray
     delta: FloatArray
+    world: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -227,7 +236,18 @@ def collision_groups(sig: FlightSignals, cfg: DetectorConfig) -> list[Group]:
 @dataclass(frozen=True, eq=False)
 class _Step:
     base: FloatArray
-    plateau: FloatArray
+    delta: FloatArray
+    world: bool
+
+
+def _relative(sig: FlightSignals, base: FloatArray, world: bool, lo: int, hi: int) -> FloatArray:
+    """(hi − lo, 3) the force over ``base`` on samples lo..hi-1, in the world frame when
+    ``world``."""
+    g = sig.force[lo:hi] - base
+    if world and sig.attitude is not None:
+        out: FloatArray = quat_rotate(sig.attitude[lo:hi], g)
+        return out
+    return g
 
 
 def _held_step(sig: FlightSignals, cfg: DetectorConfig, g: Group) -> _Step | None:
@@ -235,29 +255,53 @@ def _held_step(sig: FlightSignals, cfg: DetectorConfig, g: Group) -> _Step | Non
     n = len(sig.t)
     settle = sig.settle_n
     hold = cfg.contact_samples(sig.dt)
-    p_lo, p_hi = g.start + settle, g.start + settle + hold
+    p_hi = g.start + settle + hold
     if p_hi >= n or not sig.quiet[g.start:p_hi + 1].all():
         return None
     b_lo = max(0, g.start - max(1, round(STEP_BASE_S / sig.dt)))
     before = sig.force[b_lo:g.start][sig.quiet[b_lo:g.start]]
     base = np.median(before, axis=0) if before.shape[0] else sig.force[g.start]
-    plateau = np.median(sig.force[p_lo:p_hi + 1], axis=0)
-    delta = plateau - base
+    world = sig.attitude is not None
+    rel = _relative(sig, base, world, g.start, p_hi + 1)
+    delta = np.median(rel[settle:], axis=0)
     size = float(np.linalg.norm(delta))
     if size < sig.f_k:
         return None
-    proj = (sig.force[g.start:p_hi + 1] - base) @ (delta / size)
+    proj = rel @ (delta / size)
     if size < cfg.load_ratio * float(proj.max()):
         return None  # it fell back: an impact (and what pressed on after it)
-    held = proj[p_lo - g.start:]
-    lo_q, hi_q = np.quantile(held, [0.1, 0.9])
+    lo_q, hi_q = np.quantile(proj[settle:], [0.1, 0.9])
     if hi_q - lo_q > (1.0 - cfg.load_ratio) * size:
         return None  # still moving: a push rising or falling, not a held step
-    if sig.attitude is not None:
-        down = quat_rotate(sig.attitude[p_lo:p_hi + 1], np.broadcast_to(delta, (hold + 1, 3)))
-        if float(np.mean(down[:, 2])) < math.cos(math.radians(cfg.load_max_lean)) * size:
-            return None  # pushing sideways or up: a surface, not a weight hanging on
-    return _Step(np.asarray(base, dtype=float), np.asarray(plateau, dtype=float))
+    if world and float(delta[2]) < math.cos(math.radians(cfg.load_max_lean)) * size:
+        return None  # pushing sideways or up: a surface, not a weight hanging on
+    return _Step(np.asarray(base, dtype=float), np.asarray(delta, dtype=float), world)
+
+
+def _is_release(sig: FlightSignals, cfg: DetectorConfig, g: Group) -> bool:
+    """Whether a candidate is the end of a held force (a push let go, a vehicle pulling away
+    from what it leant on): ‖f̂‖ falls from a level of at least f_k to below the release
+    level of it, without rising above that level by f_c first. That is no impact."""
+    n = len(sig.t)
+    b_lo = max(0, g.start - max(1, round(STEP_BASE_S / sig.dt)))
+    before = sig.norm[b_lo:g.start][sig.quiet[b_lo:g.start]]
+    a_lo = g.start + sig.settle_n
+    a_hi = min(n, a_lo + cfg.contact_samples(sig.dt) + 1)
+    if before.size == 0 or a_lo >= a_hi:
+        return False
+    level = float(np.median(before))
+    after = float(np.median(sig.norm[a_lo:a_hi]))
+    peak = float(sig.norm[g.start:a_lo + 1].max())
+    return (level >= sig.f_k and after <= cfg.release_ratio * level
+            and peak <= level + float(np.max(sig.f_c)))
+
+
+def _level(sig: FlightSignals, cfg: DetectorConfig, load: Load, g: Group) -> FloatArray:
+    """The force a candidate settles at, over a load's base, in the load's frame."""
+    p_lo = g.start + sig.settle_n
+    p_hi = min(len(sig.t), p_lo + cfg.contact_samples(sig.dt) + 1)
+    out: FloatArray = np.median(_relative(sig, load.base, load.world, p_lo, p_hi), axis=0)
+    return out
 
 
 def _release_index(sig: FlightSignals, cfg: DetectorConfig, load: Load, lo: int, hi: int
@@ -274,7 +318,7 @@ def _release_index(sig: FlightSignals, cfg: DetectorConfig, load: Load, lo: int,
     block = max(2, round(0.25 * cfg.noise_window / sig.dt))
     u = load.delta / size
     for b in range(lo, stop, block):
-        proj = (sig.force[b:min(b + block, stop)] - load.base) @ u
+        proj = _relative(sig, load.base, load.world, b, min(b + block, stop)) @ u
         if float(np.median(proj)) < level:
             below = np.flatnonzero(proj < level)
             return max(lo, b + int(below[0]) - 1)
@@ -299,21 +343,24 @@ def classify_steps(sig: FlightSignals, cfg: DetectorConfig, groups: list[Group]
         step = _held_step(sig, cfg, g)
         if active is None:
             if step is None:
-                collisions.append(g)
+                if not _is_release(sig, cfg, g):
+                    collisions.append(g)
             else:
-                active = Load(g.start, g.start, g.detect, step.base, step.plateau - step.base)
+                active = Load(g.start, g.start, g.detect, step.base, step.delta, step.world)
             continue
         end = _release_index(sig, cfg, active, g.start, min(n, g.start + held_n + 1))
         if end is not None and end <= g.start + sig.settle_n:
             # the force falls back at this candidate: the load's release, part of the load
             loads.append(_ended(active, end))
-            base = active.base
+            prev = active
             active = None
-            if step is not None and float(np.linalg.norm(step.plateau - base)) >= sig.f_k:
-                active = Load(g.start, g.start, g.detect, base, step.plateau - base)
+            rel = _level(sig, cfg, prev, g) if step is not None else None
+            if rel is not None and float(np.linalg.norm(rel)) >= sig.f_k:
+                active = Load(g.start, g.start, g.detect, prev.base, rel, prev.world)
         elif step is not None:  # a step to another level: this load ends, the next begins
             loads.append(_ended(active, g.start - 1))
-            active = Load(g.start, g.start, g.detect, active.base, step.plateau - active.base)
+            rel = _level(sig, cfg, active, g)
+            active = Load(g.start, g.start, g.detect, active.base, rel, active.world)
         else:
             collisions.append(g)  # an impact while the load hangs on
     if active is not None:
@@ -324,7 +371,8 @@ def classify_steps(sig: FlightSignals, cfg: DetectorConfig, groups: list[Group]
 
 
 def _ended(load: Load, end: int) -> Load:
-    return Load(load.start, max(end, load.detect), load.detect, load.base, load.delta)
+    return Load(load.start, max(end, load.detect), load.detect, load.base, load.delta,
+                load.world)
 
 
 def _without_loads(sig: FlightSignals, loads: list[Load]) -> FloatArray:
@@ -339,9 +387,13 @@ def _without_loads(sig: FlightSignals, loads: list[Load]) -> FloatArray:
     for ld in loads:
         size = float(np.linalg.norm(ld.delta))
         u = ld.delta / size
-        sl = slice(max(0, ld.start - pad), min(n, ld.end + pad + 1))
-        along = np.clip((force[sl] - ld.base) @ u, 0.0, size)
-        force[sl] -= along[:, None] * u
+        lo, hi = max(0, ld.start - pad), min(n, ld.end + pad + 1)
+        along = np.clip(_relative(sig, ld.base, ld.world, lo, hi) @ u, 0.0, size)
+        removed = along[:, None] * u
+        if ld.world and sig.attitude is not None:  # back into the body axes of each sample
+            removed = quat_rotate(sig.attitude[lo:hi] * np.array([1.0, -1.0, -1.0, -1.0]),
+                                  removed)
+        force[lo:hi] -= removed
     out: FloatArray = np.linalg.norm(force, axis=1)
     return out
 
@@ -357,7 +409,8 @@ def _slow_events(sig: FlightSignals, cfg: DetectorConfig, norm: FloatArray,
     contact = (idx - last_off) >= k
     quiet = sig.quiet
     out = []
-    for s, e, i_det in hysteresis(cd0 & quiet, ((norm >= r * sig.f_k) | cd0) & quiet, gap_n):
+    release = r * sig.f_k + (1.0 - r) * min(max(sig.level, 0.0), sig.f_k)
+    for s, e, i_det in hysteresis(cd0 & quiet, ((norm >= release) | cd0) & quiet, gap_n):
         held = bool((contact[s:e + 1] & quiet[s:e + 1]).any())
         if not held and any(a <= e and s <= b for a, b in collisions):
             continue  # the magnitude of an impact's own force, already a collision

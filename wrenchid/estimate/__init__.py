@@ -38,12 +38,20 @@ yaw-torque models of Fig. 15 (:func:`control_wrench_from_flight`).
 Modules: :mod:`~wrenchid.estimate.filters` (gains, the discretisation),
 :mod:`~wrenchid.estimate.inputs` (the control wrench and the estimator input),
 :mod:`~wrenchid.estimate.vectorised`, :mod:`~wrenchid.estimate.streaming`,
-:mod:`~wrenchid.estimate.bias` (the free-flight bias).
+:mod:`~wrenchid.estimate.bias` (the free-flight bias), :mod:`~wrenchid.estimate.drag` (the
+aerodynamic drag removed before detection).
 """
 
 from __future__ import annotations
 
 from wrenchid.estimate.bias import BiasReport, bias_report
+from wrenchid.estimate.drag import (
+    DRAG_NAMES,
+    DragCompensation,
+    compensate_drag,
+    drag_force,
+    drag_regressors,
+)
 from wrenchid.estimate.filters import (
     METHODS,
     TORQUE_MODELS,
@@ -64,10 +72,12 @@ from wrenchid.estimate.streaming import StreamingEstimator
 from wrenchid.estimate.vectorised import WrenchEstimate, estimate
 
 __all__ = [
+    "DRAG_NAMES",
     "METHODS",
     "TORQUE_MODELS",
     "BiasReport",
     "ControlWrench",
+    "DragCompensation",
     "EstimatorGains",
     "EstimatorInput",
     "Method",
@@ -75,7 +85,10 @@ __all__ = [
     "TorqueModel",
     "WrenchEstimate",
     "bias_report",
+    "compensate_drag",
     "control_wrench_from_flight",
+    "drag_force",
+    "drag_regressors",
     "estimate",
     "estimator_input",
     "fast_control_wrench",
