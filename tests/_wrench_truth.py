@@ -314,3 +314,39 @@ def write_parquet_log(truth: Truth, path: Path, rng: np.random.Generator,
     frame = pd.DataFrame({"t_ns": t0_ns + np.round(truth.t * 1e9).astype(np.int64), **cols})
     frame.to_parquet(path, index=False)
     return path
+
+
+DRAG = (0.1, 0.12, 0.15)
+"""Body drag (N·s/m) of the fast test flights."""
+ROTOR_DRAG = 2e-5
+"""Rotor drag (N·s/m per rad/s) of the fast test flights: 0.04 N·s/m in the rotor plane at the
+Hummingbird's hover speeds."""
+
+
+def dash_reference(speed_1: float, speed_2: float, first: str = "x"
+                   ) -> Callable[[float], tuple[float, float, float]]:
+    """Hover 1.5 s, a dash at ``speed_1`` along ``first`` (x: north, y: east) and back to rest,
+    then one at ``speed_2`` along the other axis (m/s, world NED; smooth ramps)."""
+    def bump(t: float, t0: float, t1: float, t2: float, t3: float) -> float:
+        up = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+        down = min(max((t - t2) / (t3 - t2), 0.0), 1.0)
+        return 3 * up**2 - 2 * up**3 - (3 * down**2 - 2 * down**3)
+
+    def ref(t: float) -> tuple[float, float, float]:
+        a = speed_1 * bump(t, 1.5, 3.0, 4.5, 6.0)
+        b = speed_2 * bump(t, 7.0, 8.0, 9.5, 10.5)
+        return (a, b, 0.0) if first == "x" else (b, a, 0.0)
+
+    return ref
+
+
+def drag_flights(vehicle: Vehicle) -> dict[str, Truth]:
+    """Two 12 s fast flights at 500 Hz under :data:`DRAG` and :data:`ROTOR_DRAG` (``A``: 4 m/s
+    north then 3 m/s east; ``B``: 3.5 m/s east then 2.5 m/s north), and a 6 s hover."""
+    wrench = drag_wrench(vehicle, DRAG, ROTOR_DRAG)
+    kw = {"rtol": 1e-7, "atol": 1e-8, "max_step": 0.02, "state_wrench": wrench}
+    return {
+        "A": simulate(vehicle, 12.0, 2e-3, velocity_ref=dash_reference(4.0, 3.0, "x"), **kw),
+        "B": simulate(vehicle, 12.0, 2e-3, velocity_ref=dash_reference(3.5, 2.5, "y"), **kw),
+        "hover": simulate(vehicle, 6.0, 2e-3, **kw),
+    }

@@ -1,5 +1,5 @@
-"""Shared fixtures: the real data folder, a seeded generator, the bundled vehicles, and the
-command line run in-process."""
+"""Shared fixtures: the real data folder, a seeded generator, the bundled vehicles, fast
+flights under drag, and the command line run in-process."""
 
 from __future__ import annotations
 
@@ -8,7 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _wrench_truth import drag_flights as simulate_drag_flights
 from cliutil import CliResult, run_cli
+
+from wrenchid.vehicle import load_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = ROOT.parent / "shared" / "data"
@@ -59,6 +62,13 @@ def _close_figures() -> Iterator[None]:
         import matplotlib.pyplot as plt
 
         plt.close("all")
+
+
+@pytest.fixture(scope="session")
+def drag_flights() -> dict[str, object]:
+    """Fast flights under body and rotor drag, and a hover (tests/_wrench_truth.drag_flights),
+    integrated once for the drag and calibration tests."""
+    return dict(simulate_drag_flights(load_vehicle(VEHICLES / "hummingbird.yaml")))
 
 
 @pytest.fixture

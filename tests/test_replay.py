@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+from collections import Counter
 import json
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
+from wrenchid.calibrate import calibrate
 from wrenchid.cli import main
 from wrenchid.estimate import first_order_lowpass
 from wrenchid.replay import (
@@ -366,11 +368,24 @@ CRAZYFLIE = Path(__file__).resolve().parents[1] / "datasets" / "vehicles" / \
     "crazyflie21_brushless.yaml"
 
 
+@pytest.fixture(scope="module")
+def crazyflie_calibrated() -> Vehicle:
+    """The published Crazyflie model calibrated (drag, thresholds) on the square flight."""
+    log = (Path(__file__).resolve().parents[2] / "shared" / "data" / "nanodrone-sysid-benchmark"
+           / "processed" / "train" / "square_20251017_run1.parquet")
+    if not log.is_file():
+        pytest.skip(f"real data {log} is absent")
+    return calibrate([log], load_vehicle(CRAZYFLIE)).vehicle
+
+
 @pytest.mark.shared_data
 @pytest.mark.parametrize("flight", ["square", "random1", "multisine"])
-def test_crazyflie_free_flight_bias(shared_data: Path, tmp_path: Path, flight: str) -> None:
-    """Real Crazyflie flights under motion capture (no contact): the free-flight bias of the
-    hybrid estimate is bounded: mean force within 2 % of the 0.44 N weight per axis, spread
+def test_crazyflie_free_flight_bias(shared_data: Path, crazyflie_calibrated: Vehicle,
+                                    flight: str) -> None:
+    """Real Crazyflie flights under motion capture (no contact), replayed with the published
+    model and the thresholds calibrated on the square flight (so that no false event takes
+    free flight away from the statistics): the free-flight bias of the hybrid estimate (before
+    the drag model) is bounded: mean force within 2 % of the 0.44 N weight per axis, spread
     below 15 % of it (the aggressive square flight has the largest), mean torque below
     5e-4 N·m. The published k_T makes the vertical mean vanish to 2 % of the weight once the
     logged world-frame specific force is rotated into the body, an independent check of the
@@ -378,7 +393,7 @@ def test_crazyflie_free_flight_bias(shared_data: Path, tmp_path: Path, flight: s
     (1.9e6 and 6e6 eRPM) are repaired, reported, and cannot become collisions."""
     log = (shared_data / "nanodrone-sysid-benchmark" / "processed" / "train"
            / f"{flight}_20251017_run1.parquet")
-    res = run_replay(log, load_vehicle(CRAZYFLIE))
+    res = run_replay(log, crazyflie_calibrated)
     weight = 0.045 * 9.81
     bias = res.bias
     assert bias.duration_s > 0.3 * (res.flight.t[-1] - res.flight.t[0])
@@ -479,6 +494,30 @@ def test_rotor_speed_glitch_limits_are_in_the_data_units(name: str, unit: str,
     out = fixed.data[name] / scale
     assert out[10, 0] == pytest.approx(1100.0) and out[20, 1] == pytest.approx(500.0)
     assert len(notes) == 1 and ("1200 rad/s" in notes[0] or "11459 rpm" in notes[0])
+
+
+DATASETS = Path(__file__).resolve().parents[1] / "datasets"
+
+
+@pytest.mark.parametrize(("name", "expected"), [
+    ("multi_collision", {"collision": 5, "contact": 2, "takeoff": 1, "landing": 1}),
+    ("wind_wall", {"collision": 1, "contact": 1}),
+    ("takeoff_landing", {"takeoff": 1, "landing": 1}),
+])
+def test_the_bundled_datasets_give_their_documented_events(name: str,
+                                                           expected: dict[str, int]) -> None:
+    """The bundled logs (500 Hz, README and docs/replay.md list their events) at default
+    settings, with their vehicle files' drag model removed: exactly the documented events, and
+    every true collision (a wall contact or a push of the truth) detected with its onset within
+    10 ms (the pushes are half-sines from zero, whose force rises slowly: +8 and +10 ms)."""
+    res = run_replay(DATASETS / name / "log.mcap", load_vehicle(DATASETS / name / "vehicle.yaml"))
+    assert res.drag is not None
+    assert dict(Counter(e.kind for e in res.detection.events)) == expected
+    found = [e.t_start for e in res.detection.events if e.kind == "collision"]
+    truth = _true_collisions(pd.read_parquet(DATASETS / name / "truth.parquet"))
+    assert len(truth) == expected.get("collision", 0)
+    for onset, _ in truth:
+        assert min(abs(t - onset) for t in found) <= 0.010 + 1e-6, onset
 
 
 def test_a_landing_that_skips_along_the_floor_is_one_landing() -> None:

@@ -302,8 +302,9 @@ def _coefficients(last: dict[int, tuple[float, float, tuple[float, float], bool]
 
 
 def _drag_vehicle(vehicle: Vehicle, coefs: Sequence[Coefficient]) -> Vehicle:
-    """The vehicle with the written coefficients (undetermined axes keep their value or 0)."""
-    drag = (np.zeros(3) if vehicle.drag is None else np.array(vehicle.drag, dtype=float))
+    """The vehicle with the written coefficients (undetermined axes keep their value, or 0
+    when another axis is written; nothing changes when nothing is)."""
+    drag = None if vehicle.drag is None else np.array(vehicle.drag, dtype=float)
     rotor = vehicle.rotor_drag
     for c in coefs:
         if c.written is None:
@@ -311,6 +312,7 @@ def _drag_vehicle(vehicle: Vehicle, coefs: Sequence[Coefficient]) -> Vehicle:
         if c.name == "rotor_drag":
             rotor = c.written
         else:
+            drag = np.zeros(3) if drag is None else drag
             drag["xyz".index(c.name[-1])] = c.written
     return replace(vehicle, drag=drag, rotor_drag=rotor)
 

@@ -63,6 +63,7 @@ from wrenchid.estimate import (
 )
 from wrenchid.frames import GRAVITY
 from wrenchid.isolate import Isolation, IsolationConfig, isolate
+from wrenchid.logs import open_log
 from wrenchid.recording import ReadOptions
 from wrenchid.vehicle import Vehicle
 
@@ -251,8 +252,6 @@ def run_replay(log: str | Path, vehicle: Vehicle, options: ReplayOptions | None 
 
 
 def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
-    from wrenchid.logs import open_log
-
     frame: Literal["auto", "ros", "ned"] = "auto"
     if opts.frame in ("ros", "ned"):
         frame = "ros" if opts.frame == "ros" else "ned"

@@ -102,9 +102,13 @@ def _coefficients(vehicle: Vehicle) -> FloatArray:
 
 def drag_force(vehicle: Vehicle, attitude: FloatArray, velocity: FloatArray,
                rotor_speed: FloatArray | None) -> FloatArray:
-    """(n, 3) the modelled drag (N, body FRD) of the vehicle's ``drag`` and ``rotor_drag``."""
-    x = drag_regressors(vehicle, attitude, velocity, rotor_speed)
-    out: FloatArray = x @ _coefficients(vehicle)
+    """(n, 3) the modelled drag (N, body FRD) of the vehicle's ``drag`` and ``rotor_drag``:
+    ``drag_regressors(...) @ [D_x, D_y, D_z, k_d]``, without building the regressors."""
+    c = _coefficients(vehicle)
+    v_b = body_velocity(attitude, velocity)
+    out: FloatArray = -c[:3] * v_b
+    if rotor_speed is not None and c[3] != 0.0:
+        out -= c[3] * _in_plane(vehicle, v_b, rotor_speed)
     return out
 
 

@@ -71,6 +71,7 @@ AXIS_COLORS = ("#d62728", "#2ca02c", "#1f77b4")
 EVENT_COLORS = {
     "collision": "#e45756",
     "contact": "#f58518",
+    "load": "#b279a2",
     "wind": "#72b7b2",
     "takeoff": "#4c78a8",
     "landing": "#4c78a8",

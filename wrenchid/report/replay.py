@@ -199,7 +199,7 @@ def _legend_events(ax: Any, kinds: set[str]) -> None:
     from matplotlib.patches import Patch
 
     handles = [Patch(color=EVENT_COLORS[k], alpha=0.35, label=k) for k in
-               ("collision", "contact", "wind") if k in kinds]
+               ("collision", "contact", "load", "wind") if k in kinds]
     if handles:
         ax.legend(handles=handles, loc="upper right", ncols=len(handles))
 
