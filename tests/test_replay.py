@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from collections import Counter
 import json
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
