@@ -38,17 +38,17 @@ _EXPORTS: dict[str, str] = {
     "ReplayOptions": "wrenchid.replay",
     "ReplayResult": "wrenchid.replay",
     "run_replay": "wrenchid.replay",
-    "Gains": "wrenchid.stability",
-    "IssResult": "wrenchid.stability",
-    "check_iss": "wrenchid.stability",
-    "load_gains": "wrenchid.stability",
+    "Gains": "wrenchid.iss",
+    "IssResult": "wrenchid.iss",
+    "check_iss": "wrenchid.iss",
+    "load_gains": "wrenchid.iss",
     "Vehicle": "wrenchid.vehicle",
     "load_vehicle": "wrenchid.vehicle",
 }
 """Public name -> the module that defines it."""
 
-_MODULES: tuple[str, ...] = ("align", "detect", "estimate", "identify", "isolate", "logs",
-                             "model", "replay", "vehicle")
+_MODULES: tuple[str, ...] = ("align", "detect", "estimate", "identify", "isolate", "iss",
+                             "logs", "model", "replay", "vehicle")
 """Pipeline stages reached as modules: ``wrenchid.estimate.estimate(...)``,
 ``wrenchid.detect.detect(...)``; no function is exported over its module's name."""
 
@@ -85,6 +85,7 @@ __all__ = [
     "estimate",
     "identify",
     "isolate",
+    "iss",
     "load_gains",
     "load_vehicle",
     "logs",
@@ -112,7 +113,18 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what the names are, for type checkers and editors
-    from wrenchid import align, detect, estimate, identify, isolate, logs, model, replay, vehicle
+    from wrenchid import (
+        align,
+        detect,
+        estimate,
+        identify,
+        isolate,
+        iss,
+        logs,
+        model,
+        replay,
+        vehicle,
+    )
     from wrenchid.align import Flight
     from wrenchid.detect import Detection, DetectorConfig
     from wrenchid.errors import (
@@ -129,8 +141,8 @@ if TYPE_CHECKING:  # what the names are, for type checkers and editors
     from wrenchid.estimate import EstimatorGains, WrenchEstimate
     from wrenchid.identify import IdentificationResult, IdentifyOptions
     from wrenchid.isolate import Isolation
+    from wrenchid.iss import Gains, IssResult, check_iss, load_gains
     from wrenchid.logs import open_log
     from wrenchid.recording import ReadOptions, Recording, Series
     from wrenchid.replay import ReplayOptions, ReplayResult, run_replay
-    from wrenchid.stability import Gains, IssResult, check_iss, load_gains
     from wrenchid.vehicle import Vehicle, load_vehicle

@@ -8,6 +8,7 @@ exit status 2; Ctrl-C gives exit status 130. Each command lives in a module of i
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 from typing import Any
@@ -15,7 +16,7 @@ from typing import Any
 from wrenchid import __version__
 from wrenchid.errors import WrenchidError, one_line
 
-__all__ = ["COMMANDS", "FLAGS", "app", "cli_text", "main"]
+__all__ = ["COMMANDS", "FLAGS", "app", "cli_text", "flag_text", "main"]
 
 COMMANDS: tuple[str, ...] = (
     "wrenchid.cli.inspect_cmd",
@@ -121,6 +122,7 @@ FLAGS: dict[str, str] = {
     "rotor_inertia": "--rotor-inertia",
     "latency": "--latency",
     "cutoff": "--cutoff",
+    "cutoff_hz": "--cutoff",
     "reaction": "--reaction",
     "material": "--material",
     "normal": "--normal",
@@ -139,11 +141,19 @@ FLAGS: dict[str, str] = {
     "from_dir": "--from",
     "force_limit": "--force-limit",
     "virtual_mass": "--virtual-mass",
+    "load_mass": "--load-mass",
+    "fmt": "--format",
+    "start_ns": "--start-time",
     "datasets": "--datasets",
     "strict": "--strict",
     "allow_prior": "--allow-prior",
     "pwm_range": "--pwm-range",
     "target": "--to",
+    "theta": "--theta",
+    "c1": "--c1",
+    "c2": "--c2",
+    "state": "--state",
+    "q_form": "--q-form",
     "detector": "--detector",
     "k_sigma": "--k-sigma",
     "margin": "--margin",
@@ -155,10 +165,16 @@ backquotes (```topics``` ...); :func:`cli_text` shows the option instead."""
 _PARAM = re.compile(r"`([A-Za-z_][A-Za-z0-9_]*)`")
 
 
-def cli_text(err: BaseException | str) -> str:
-    """An error's (or a warning's) message as the command line shows it: one line, each
+def flag_text(message: str) -> str:
+    """A library message (an error's or a warning's) as the command line shows it: each
     backquoted library parameter name replaced by its option (```out_dir``` -> ``-o``)."""
-    return _PARAM.sub(lambda m: FLAGS.get(m.group(1), m.group(1)), one_line(str(err)))
+    return _PARAM.sub(lambda m: FLAGS.get(m.group(1), m.group(1)), message)
+
+
+def cli_text(err: BaseException | str) -> str:
+    """An error's (or a warning's) message as the command line shows it: one line, with
+    :func:`flag_text`."""
+    return flag_text(one_line(str(err)))
 
 
 def _click_exceptions() -> tuple[type[BaseException], ...]:
@@ -200,5 +216,15 @@ def _os_error(err: OSError) -> str:
 
 
 def entry_point() -> None:
-    """Console-script entry: exit with the status of :func:`main`."""
-    sys.exit(main())
+    """Console-script entry: exit with the status of :func:`main`.
+
+    After Ctrl-C the process ends at once with status 130 (outputs are already cleaned up by
+    then): an interrupt that the interpreter still holds would otherwise end it by the signal
+    itself during shutdown (status -2) instead of the documented 130.
+    """
+    status = main()
+    if status == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(status)

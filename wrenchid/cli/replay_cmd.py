@@ -97,6 +97,17 @@ def parse_detector(items: list[str] | None) -> DetectorConfig:
     return DetectorConfig(**kw)
 
 
+def _drag_line(result: ReplayResult) -> str:
+    if result.drag is not None:
+        return result.drag.describe()
+    if not result.options.drag:
+        return "off (--no-drag)"
+    veh = result.vehicle
+    if veh.drag is None and veh.rotor_drag is None:
+        return "none (the vehicle file has no drag or rotor_drag; wrenchid calibrate fits them)"
+    return "not applied: the log has no velocity or position for the air velocity"
+
+
 def summary(result: ReplayResult, out: Path) -> str:
     """The text printed after a replay."""
     est, det, fl = result.estimate, result.detection, result.flight
@@ -109,10 +120,13 @@ def summary(result: ReplayResult, out: Path) -> str:
         f"({det.sources.get('f_c', '?')}), f_k {det.f_k:.4g} N ({det.sources.get('f_k', '?')}), "
         f"T_k {det.config.t_k:g} s, high-pass {det.config.highpass} order "
         f"{det.config.order} at {det.config.cutoff_hz:g} Hz",
-        "drag model: " + ("none (the vehicle file has no drag, rotor_drag)"
-                          if result.drag is None and result.options.drag
-                          else "off" if result.drag is None else result.drag.describe()),
+        "drag model: " + _drag_line(result),
     ]
+    cw = result.control
+    if cw.propulsion:
+        params = ", ".join(f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {v}"
+                           for k, v in cw.propulsion_parameters.items())
+        lines.append(f"propulsion: {cw.propulsion}" + (f" ({params})" if params else ""))
     b = result.bias
     if b.n_samples:
         lines.append(
@@ -188,7 +202,8 @@ def register(app: typer.Typer) -> None:
         """Estimate the external wrench, detect collisions, loads, contacts, takeoff and
         landing, and locate the contacts on the hull and in the world."""
         from wrenchid.estimate import EstimatorGains
-        from wrenchid.replay import ReplayOptions, run_replay, write_replay
+        from wrenchid.outputs import write_replay
+        from wrenchid.replay import ReplayOptions, run_replay
         from wrenchid.vehicle import load_vehicle
 
         gains = EstimatorGains(parse_gain(k_force, "--k-force"),

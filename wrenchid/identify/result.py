@@ -1,39 +1,43 @@
-"""What an identification returns: parameter estimates, fit records, data provenance.
+"""What an identification returns: parameter estimates, fit records, the per-mode results.
 
 :class:`IdentificationResult` holds the updated :class:`~wrenchid.vehicle.Vehicle` (identified
-values filled in and an ``identification`` section), the per-mode results, and writes the
-``--report-data`` directory (layout in docs/identify.md).
+values filled in and an ``identification`` section) and the per-mode results, and writes the
+vehicle file and the report-data directory (layout in docs/identify.md) together.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
 from wrenchid.digest import file_sha256
+from wrenchid.fileio import Transaction
+from wrenchid.identify.provenance import DataUsed, mode_findings, plain, rounded, time_ranges
 from wrenchid.identify.regression import FitQuality, LinearFit
-from wrenchid.identify.signals import runs
-from wrenchid.vehicle import Vehicle
-
-if TYPE_CHECKING:
-    from wrenchid.align import Flight
+from wrenchid.vehicle import Vehicle, k_q_to_c_q, k_t_to_c_t
 
 __all__ = [
+    "PROPULSION_UNITS",
     "DataUsed",
     "FitRecord",
+    "HoverCheck",
     "IdentificationResult",
     "ModeResult",
     "ParameterEstimate",
+    "RotorEffectiveness",
+    "estimates_from_fit",
     "file_sha256",
+    "group_diameter",
+    "mode_findings",
+    "nondimensional",
+    "scaled",
     "time_ranges",
 ]
 
@@ -42,16 +46,6 @@ FloatArray = NDArray[np.float64]
 PROPULSION_UNITS = {"k_t": "N/(rad/s)²", "k_q": "N·m/(rad/s)²", "i_r": "kg·m²", "k_q0": "N·m/A",
                     "k_q1": "N·m/A²", "c_t": "1", "c_q": "1"}
 """Units of the per-group propulsion parameters, by key."""
-
-
-def _num(x: float | None, digits: int = 8) -> float | None:
-    """A plain float rounded to ``digits`` significant digits (None and non-finite kept)."""
-    if x is None:
-        return None
-    v = float(x)
-    if not math.isfinite(v) or v == 0.0:
-        return v
-    return float(f"{v:.{digits}g}")
 
 
 @dataclass(frozen=True)
@@ -93,16 +87,16 @@ class ParameterEstimate:
     def to_dict(self) -> dict[str, Any]:
         """Plain mapping for YAML/JSON."""
         out: dict[str, Any] = {
-            "value": _num(self.value),
+            "value": rounded(self.value),
             "unit": self.unit,
-            "std_error": _num(self.std_error, 4),
-            "ci95": [_num(self.ci95[0]), _num(self.ci95[1])],
+            "std_error": rounded(self.std_error, 4),
+            "ci95": [rounded(self.ci95[0]), rounded(self.ci95[1])],
             "fit": self.fit,
         }
         if self.std_error_naive is not None:
-            out["std_error_naive"] = _num(self.std_error_naive, 4)
+            out["std_error_naive"] = rounded(self.std_error_naive, 4)
         if self.prior is not None:
-            out["prior"] = _num(self.prior)
+            out["prior"] = rounded(self.prior)
         if self.derived_from is not None:
             out["derived_from"] = self.derived_from
         if not self.applied:
@@ -141,71 +135,82 @@ class FitRecord:
             "parameters": list(self.parameters),
             "fit": self.fit.to_dict(),
             "holdout": self.holdout.to_dict() if self.holdout is not None else None,
-            "method": _plain(dict(self.method)),
+            "method": plain(dict(self.method)),
         }
 
 
 @dataclass(frozen=True)
-class DataUsed:
-    """Provenance of one input log.
+class RotorEffectiveness:
+    """The relative thrust factor η_i of one rotor (mean 1 over the rotors).
 
     Attributes:
-        path: the log.
-        sha256: hash of the file (of every file, in name order, for a directory).
-        format: reader format name.
-        mode: the identification mode the log was used in.
-        duration_s: length of the aligned data (s).
-        fit_ranges_s: time ranges (s from log start) of the fitted samples.
-        holdout_ranges_s: time ranges of the held-out block.
-        samples_fit: number of fitted samples (after decimation).
-        samples_holdout: number of held-out samples.
-        excluded: samples excluded, by reason (e.g. ``motors_off``, ``glitch``, ``ground``).
+        rotor: index in the vehicle file (0-based).
+        eta: η_i, the rotor's thrust over that of the mean rotor at the same command.
+        std_error: its standard error.
+        ci95: its 95 % interval.
+        weakness: 1 − η_i / mean of the other rotors' η (positive: weaker than the others).
+        weakness_ci95: the 95 % interval of the weakness.
+        flagged: a likely propulsion fault: weaker than the others by more than the threshold,
+            with an interval that excludes the threshold's half.
     """
 
-    path: str
-    sha256: str
-    format: str
-    mode: str
-    duration_s: float
-    fit_ranges_s: tuple[tuple[float, float], ...]
-    holdout_ranges_s: tuple[tuple[float, float], ...]
-    samples_fit: int
-    samples_holdout: int
-    excluded: Mapping[str, int] = field(default_factory=dict)
+    rotor: int
+    eta: float
+    std_error: float
+    ci95: tuple[float, float]
+    weakness: float
+    weakness_ci95: tuple[float, float]
+    flagged: bool
 
     def to_dict(self) -> dict[str, Any]:
         """Plain mapping for YAML/JSON."""
-        return {
-            "path": self.path,
-            "sha256": self.sha256,
-            "format": self.format,
-            "mode": self.mode,
-            "duration_s": _num(self.duration_s, 6),
-            "fit_ranges_s": [[_num(a, 6), _num(b, 6)] for a, b in self.fit_ranges_s],
-            "holdout_ranges_s": [[_num(a, 6), _num(b, 6)] for a, b in self.holdout_ranges_s],
-            "samples_fit": self.samples_fit,
-            "samples_holdout": self.samples_holdout,
-            "excluded": {k: int(v) for k, v in self.excluded.items()},
-        }
+        return {"rotor": self.rotor, "eta": rounded(self.eta, 6),
+                "std_error": rounded(self.std_error, 4),
+                "ci95": [rounded(self.ci95[0], 6), rounded(self.ci95[1], 6)],
+                "weakness": rounded(self.weakness, 6),
+                "weakness_ci95": [rounded(self.weakness_ci95[0], 6),
+                                  rounded(self.weakness_ci95[1], 6)],
+                "flagged": self.flagged}
 
-    @classmethod
-    def of_log(cls, flight: Flight, fmt: str, mode: str, t: FloatArray, fitted: NDArray[np.bool_],
-               hold: NDArray[np.bool_], excluded: Mapping[str, int]) -> DataUsed:
-        """Provenance of ``flight`` used in ``mode``: hash, duration, and the fitted and
-        held-out samples given as masks over ``t`` (s, the samples the fit saw)."""
-        path = flight.path
-        return cls(
-            path=str(path) if path else "",
-            sha256=file_sha256(path) if path and path.exists() else "",
-            format=fmt,
-            mode=mode,
-            duration_s=float(flight.t[-1] - flight.t[0]) if len(flight) else 0.0,
-            fit_ranges_s=time_ranges(t, fitted),
-            holdout_ranges_s=time_ranges(t, hold),
-            samples_fit=int(np.count_nonzero(fitted)),
-            samples_holdout=int(np.count_nonzero(hold)),
-            excluded=excluded,
-        )
+
+@dataclass(frozen=True)
+class HoverCheck:
+    """The hover command the identified thrust model implies, against the autopilot's own.
+
+    Attributes:
+        log: the log.
+        implied: the command at which the model's thrust carries the weight, in the units of
+            the autopilot's estimate.
+        autopilot: the autopilot's latest in-flight hover estimate (``hover_throttle``), or None.
+        source: where ``autopilot`` comes from (e.g. ``hover_thrust_estimate``, ``CTUN.ThH``).
+        parameter: the autopilot's hover parameter (name, value) from the log, or None.
+        units: what the numbers are (e.g. normalised collective thrust).
+        note: how the units were matched.
+    """
+
+    log: str
+    implied: float
+    autopilot: float | None
+    source: str
+    parameter: tuple[str, float] | None
+    units: str
+    note: str = ""
+
+    @property
+    def difference(self) -> float | None:
+        """(implied − autopilot) / autopilot, or None without an autopilot estimate."""
+        if self.autopilot is None or self.autopilot == 0:
+            return None
+        return (self.implied - self.autopilot) / self.autopilot
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain mapping for YAML/JSON."""
+        return {"log": self.log, "implied": rounded(self.implied, 6),
+                "autopilot": rounded(self.autopilot, 6), "source": self.source,
+                "difference": rounded(self.difference, 4),
+                "parameter": None if self.parameter is None else
+                {"name": self.parameter[0], "value": rounded(self.parameter[1], 6)},
+                "units": self.units, "note": self.note}
 
 
 @dataclass(frozen=True)
@@ -220,6 +225,10 @@ class ModeResult:
         frames: report tables by name (written as ``<name>.parquet`` by ``--report-data``).
         warnings: things the user should know (poor excitation, outliers, fallbacks).
         table: for multi-file rotor-stand runs, one row per file.
+        rotors: flight with motor commands only: the per-rotor effectiveness η.
+        hover: flight with motor commands only: the implied hover command per log.
+        findings: other results for the identification section (e.g. the propulsion model
+            of command-only flights, the rotor effectiveness summary).
     """
 
     mode: str
@@ -229,6 +238,9 @@ class ModeResult:
     frames: Mapping[str, pd.DataFrame] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     table: pd.DataFrame | None = None
+    rotors: tuple[RotorEffectiveness, ...] = ()
+    hover: tuple[HoverCheck, ...] = ()
+    findings: Mapping[str, Any] = field(default_factory=dict)
 
     def parameter(self, key: str) -> ParameterEstimate:
         """The estimate with this key; KeyError when absent."""
@@ -270,15 +282,35 @@ class IdentificationResult:
 
     def save(self, path: str | Path) -> None:
         """Write the vehicle file with the ``identification`` section (atomically)."""
-        self.vehicle.save(path)
+        self.write(path)
+
+    def write(self, vehicle_path: str | Path, report_dir: str | Path | None = None
+              ) -> list[Path]:
+        """Write the vehicle file and, with ``report_dir``, the report data
+        (:meth:`write_report_data`) as one transaction: every file or, on any failure, none.
+
+        Returns:
+            The paths written.
+
+        Raises:
+            OutputError: a file cannot be written (nothing is left behind).
+        """
+        with Transaction() as tx:
+            tx.write_text(vehicle_path, self.vehicle.to_yaml())
+            if report_dir is not None:
+                self._report_files(tx, Path(report_dir))
+        return tx.targets
 
     def summary_rows(self) -> list[list[str]]:
-        """Rows (key, value, std error, 95 % interval, unit, prior) for printing."""
+        """Rows (key, value, std error, 95 % interval, unit, prior) for printing. An estimate
+        that was not written (and is not derived from one that was) shows ``kept prior`` as
+        its value: what the vehicle file holds is the prior."""
         rows = []
         for p in self.parameters:
+            kept = not p.applied and p.derived_from is None
             rows.append([
                 p.key,
-                f"{p.value:.5g}",
+                "kept prior" if kept else f"{p.value:.5g}",
                 f"{p.std_error:.2g}",
                 f"[{p.ci95[0]:.5g}, {p.ci95[1]:.5g}]",
                 p.unit,
@@ -287,46 +319,30 @@ class IdentificationResult:
         return rows
 
     def write_report_data(self, directory: str | Path) -> list[Path]:
-        """Write ``identify.json`` and one parquet per report table into ``directory``.
-
-        Every file is written under a temporary name and renamed when all are complete, so an
-        error never leaves a half-written directory behind.
+        """Write ``identify.json`` and one parquet per report table into ``directory`` (created
+        when missing), as one transaction: every file or, on any failure, none.
 
         Returns:
             The paths written.
+
+        Raises:
+            OutputError: a file cannot be written (nothing is left behind).
         """
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
-        pending: list[tuple[Path, Path]] = []
-        try:
-            manifest = self.report_manifest()
-            for res in self.results:
-                prefix = res.mode.replace("-", "_")
-                for name, frame in res.frames.items():
-                    target = d / f"{prefix}_{name}.parquet"
-                    tmp = d / f".{target.name}.tmp"
-                    frame.to_parquet(tmp, index=False)
-                    pending.append((tmp, target))
-                if res.table is not None:
-                    for suffix in ("parquet", "csv"):
-                        target = d / f"{prefix}_table.{suffix}"
-                        tmp = d / f".{target.name}.tmp"
-                        if suffix == "parquet":
-                            res.table.to_parquet(tmp, index=False)
-                        else:
-                            res.table.to_csv(tmp, index=False)
-                        pending.append((tmp, target))
-            target = d / "identify.json"
-            tmp = d / ".identify.json.tmp"
-            tmp.write_text(json.dumps(manifest, indent=2, allow_nan=True), encoding="utf-8")
-            pending.append((tmp, target))
-        except BaseException:
-            for tmp, _ in pending:
-                tmp.unlink(missing_ok=True)
-            raise
-        for tmp, target in pending:
-            os.replace(tmp, target)
-        return [t for _, t in pending]
+        with Transaction() as tx:
+            self._report_files(tx, Path(directory))
+        return tx.targets
+
+    def _report_files(self, tx: Transaction, d: Path) -> None:
+        """Add the report-data files to the transaction ``tx``."""
+        manifest = self.report_manifest()
+        for res in self.results:
+            prefix = res.mode.replace("-", "_")
+            for name, frame in res.frames.items():
+                frame.to_parquet(tx.reserve(d / f"{prefix}_{name}.parquet"), index=False)
+            if res.table is not None:
+                res.table.to_parquet(tx.reserve(d / f"{prefix}_table.parquet"), index=False)
+                res.table.to_csv(tx.reserve(d / f"{prefix}_table.csv"), index=False)
+        tx.write_json(d / "identify.json", manifest)
 
     def report_manifest(self) -> dict[str, Any]:
         """The content of ``identify.json``."""
@@ -350,42 +366,10 @@ class IdentificationResult:
                 "file_table": f"{prefix}_table.parquet" if res.table is not None else None,
                 "data": [dd.to_dict() for dd in res.data],
                 "warnings": list(res.warnings),
+                **mode_findings(res),
             })
-        plain: dict[str, Any] = _plain(out)
-        return plain
-
-
-def _plain(obj: Any) -> Any:
-    """Recursively turn numpy scalars/arrays and tuples into plain Python for YAML/JSON."""
-    if isinstance(obj, Mapping):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [_plain(v) for v in obj.tolist()]
-    if isinstance(obj, np.bool_ | bool):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.floating | float):
-        return _num(float(obj))
-    return obj
-
-
-def time_ranges(
-    t: FloatArray, mask: NDArray[np.bool_], merge_gap_s: float = 1.0, limit: int = 50
-) -> tuple[tuple[float, float], ...]:
-    """The time ranges (s) where ``mask`` is True, merging gaps shorter than ``merge_gap_s``."""
-    out: list[list[float]] = []
-    for a, b in runs(mask):
-        lo, hi = float(t[a]), float(t[b - 1])
-        if out and lo - out[-1][1] <= merge_gap_s:
-            out[-1][1] = hi
-        else:
-            out.append([lo, hi])
-    if len(out) > limit:
-        out = [[out[0][0], out[-1][1]]]
-    return tuple((a, b) for a, b in out)
+        manifest: dict[str, Any] = plain(out)
+        return manifest
 
 
 def estimates_from_fit(
@@ -431,25 +415,30 @@ def scaled(est: ParameterEstimate, factor: float, key: str, unit: str,
     )
 
 
-def method_record(fit: LinearFit, **extra: Any) -> dict[str, Any]:
-    """The ``method`` mapping of a FitRecord from a LinearFit plus mode-specific entries."""
-    inflation = fit.se / np.where(fit.se_naive > 0, fit.se_naive, np.nan)
-    out: dict[str, Any] = {
-        "estimator": "weighted least squares" if fit.loss == "linear"
-        else f"iteratively reweighted least squares ({fit.loss} loss)",
-        "standard_errors": "batch means over contiguous time blocks (sandwich), Student t "
-                           "with each parameter's effective degrees of freedom",
-        "blocks": fit.n_blocks,
-        "dof": fit.dof,
-        "dof_effective": {} if fit.dof_parameters is None else {
-            n: _num(float(v), 3) for n, v in zip(fit.names, fit.dof_parameters, strict=True)
-            if not n.startswith("tare[")},
-        "block_samples": round(fit.block_samples, 1),
-        "correlation_samples": round(fit.correlation_samples, 2),
-        "se_inflation_vs_naive": {n: _num(float(v), 3) for n, v in zip(fit.names, inflation,
-                                                                      strict=True)},
-        "channel_sigma": {k: _num(v, 4) for k, v in fit.sigma.items()},
-        "outlier_rows": fit.outliers,
-    }
-    out.update(extra)
+def group_diameter(vehicle: Vehicle, group: str) -> float | None:
+    """The propeller diameter (m) of a group, when all its rotors have the same one."""
+    ds = {vehicle.rotors[i].diameter for i in vehicle.group_index(group)}
+    if len(ds) != 1:
+        return None
+    d = next(iter(ds))
+    return None if d is None else float(d)
+
+
+def nondimensional(params: Sequence[ParameterEstimate], vehicle: Vehicle
+                   ) -> list[ParameterEstimate]:
+    """C_T and C_Q (rev/s convention, ``T = C_T ρ n² D⁴``) of every k_T and k_Q estimate among
+    ``params`` whose group has one propeller diameter, in the order of ``params``."""
+    out = []
+    rho = vehicle.air_density
+    for p in params:
+        _, g, k = p.key.split(".") if p.key.count(".") == 2 else ("", "", "")
+        if k not in ("k_t", "k_q"):
+            continue
+        dia = group_diameter(vehicle, g)
+        if dia is None:
+            continue
+        conv = k_t_to_c_t if k == "k_t" else k_q_to_c_q
+        prior = None if p.prior is None else conv(p.prior, rho, dia)
+        key = f"propulsion.{g}.{'c_t' if k == 'k_t' else 'c_q'}"
+        out.append(scaled(p, conv(1.0, rho, dia), key, "1", prior))
     return out

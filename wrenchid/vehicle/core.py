@@ -241,18 +241,11 @@ class Vehicle:
             "inertia": _inertia_out(self.inertia),
             "cog": [float(x) for x in self.cog],
             "air_density": self.air_density,
-            "rotors": [
-                {
-                    "position": [float(x) for x in r.position],
-                    "axis": [float(x) for x in r.axis],
-                    "spin": r.spin,
-                    "diameter": r.diameter,
-                    "group": r.group,
-                }
-                for r in self.rotors
-            ],
+            "rotors": [{"position": [float(x) for x in r.position],
+                        "axis": [float(x) for x in r.axis], "spin": r.spin,
+                        "diameter": r.diameter, "group": r.group} for r in self.rotors],
             "propulsion": {
-                name: {k: getattr(g, k) for k in _GROUP_KEYS_OUT if getattr(g, k) is not None}
+                name: {k: getattr(g, k) for k in GROUP_KEYS_OUT if getattr(g, k) is not None}
                 for name, g in self.propulsion.items()
             },
         }
@@ -302,7 +295,8 @@ class Vehicle:
         write_text(path, self.to_yaml())
 
 
-_GROUP_KEYS_OUT = ("k_t", "k_q", "i_r", "k_q0", "k_q1", "speed_min", "speed_max")
+GROUP_KEYS_OUT = ("k_t", "k_q", "i_r", "k_q0", "k_q1", "speed_min", "speed_max", "thrust_max",
+                   "thrust_expo", "torque_ratio")
 
 
 def _inertia_out(inertia: FloatArray) -> list[float] | list[list[float]]:

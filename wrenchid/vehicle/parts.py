@@ -80,6 +80,8 @@ class PropulsionGroup:
         k_q1: motor torque coefficient K_q,1 of eq. (8) (N·m/A²), or None.
         speed_min: lowest rotor speed the motor holds (rad/s), or None.
         speed_max: highest rotor speed (rad/s), or None.
+        thrust_max: thrust of one rotor at full command (N); thrust_expo: e of the command
+            curve T/T_max = (1 − e) r + e r² (None: the log's); torque_ratio: k_Q/k_T (m).
     """
 
     k_t: float | None = None
@@ -89,6 +91,9 @@ class PropulsionGroup:
     k_q1: float | None = None
     speed_min: float | None = None
     speed_max: float | None = None
+    thrust_max: float | None = None
+    thrust_expo: float | None = None
+    torque_ratio: float | None = None
 
 
 @dataclass(frozen=True)

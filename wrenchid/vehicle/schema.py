@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from wrenchid.errors import VehicleError
 from wrenchid.frames import FLU_TO_FRD, rpy_to_matrix
-from wrenchid.vehicle.core import Vehicle
+from wrenchid.vehicle.core import GROUP_KEYS_OUT, Vehicle
 from wrenchid.vehicle.parts import (
     DetectorSection,
     FtSensor,
@@ -38,7 +38,7 @@ _TOP_KEYS = {
 _DETECTOR_KEYS = {"f_c", "f_k", "k_sigma", "highpass", "order", "cutoff_hz", "k_force"}
 _REQUIRED = ("mass", "inertia", "rotors")
 _ROTOR_KEYS = {"position", "axis", "spin", "diameter", "group"}
-_GROUP_KEYS = {"k_t", "k_q", "c_t", "c_q", "i_r", "k_q0", "k_q1", "speed_min", "speed_max"}
+_GROUP_KEYS = {"k_t", "k_q", "c_t", "c_q", *GROUP_KEYS_OUT}
 _FT_KEYS = {"position", "rpy_deg", "frame", "measures"}
 
 
@@ -288,13 +288,13 @@ def _parse_group(rd: _Reader, gname: str, graw: object, rotors: Sequence[Rotor],
     members = [r for r in rotors if r.group == gname]
     diameters = {r.diameter for r in members}
     vals: dict[str, float | None] = {}
-    for key in ("k_t", "k_q", "i_r", "k_q0", "k_q1", "speed_min", "speed_max"):
-        vals[key] = rd.number(
-            g, key, f"{path}.{key}", _UNITS[key],
-            positive=key in ("k_t", "k_q"),
-            nonneg=key in ("i_r", "speed_min", "speed_max"),
-            optional=True,
-        )
+    for key in GROUP_KEYS_OUT:
+        vals[key] = rd.number(g, key, f"{path}.{key}", _UNITS[key], optional=True,
+                              positive=key in ("k_t", "k_q", "thrust_max", "torque_ratio"),
+                              nonneg=key in ("i_r", "speed_min", "speed_max"))
+    expo = vals["thrust_expo"]
+    if expo is not None and not -1.0 <= expo <= 1.0:
+        raise rd.fail(f"{path}.thrust_expo", "a curve exponent from -1 to 1", expo)
     for nd, dim in (("c_t", "k_t"), ("c_q", "k_q")):
         c = rd.number(g, nd, f"{path}.{nd}", "nondimensional", positive=True, optional=True)
         if c is None:
@@ -342,6 +342,9 @@ _UNITS = {
     "k_q1": "N·m/A²",
     "speed_min": "rad/s",
     "speed_max": "rad/s",
+    "thrust_max": "N",
+    "thrust_expo": "1",
+    "torque_ratio": "m",
 }
 
 
