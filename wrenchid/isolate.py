@@ -202,16 +202,21 @@ class Contact:
         """JSON-ready record (NaN as None)."""
         def vec(v: FloatArray) -> list[float | None]:
             return [float(x) if np.isfinite(x) else None for x in v]
-        return {
+        out: dict[str, Any] = {
             "event_id": self.event_id, "point": vec(self.point),
             "alpha": self.alpha if np.isfinite(self.alpha) else None,
             "plane_point": vec(self.plane_point), "normal": vec(self.normal),
             "normal_body": vec(self.normal_body), "force": self.force,
-            "force_body": vec(self.force_body), "force_world": vec(self.force_world),
             "n_samples": self.n_samples, "hit_fraction": self.hit_fraction,
             "spread": self.spread if np.isfinite(self.spread) else None,
             "flags": list(self.flags),
         }
+        # the force vectors came later: records without them stay as they were
+        for key in ("force_body", "force_world"):
+            v = getattr(self, key)
+            if np.any(np.isfinite(v)):
+                out[key] = vec(v)
+        return out
 
 
 @dataclass(frozen=True, eq=False)

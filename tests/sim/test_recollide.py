@@ -91,8 +91,15 @@ def test_re_flying_matches_simulating_the_reaction_directly(replayed, reaction: 
 def test_the_command_and_its_refusals(replayed, tmp_path: Path, run) -> None:
     replay_dir, _ = replayed
     out = tmp_path / "again"
-    r = run("simulate", "collision", "--from", str(replay_dir), "--reaction", "stop", "-o",
-            str(out))
+    events = json.loads((replay_dir / "run.json").read_text())["events"]
+    # without a reaction the vehicle bounces off the wall and hits it again: one collision per
+    # impact, and a contact while it stays pressed against it; the first hit is re-flown
+    first = str(next(e["id"] for e in events if e["kind"] == "collision"))
+    contact = str(next(e["id"] for e in events if e["kind"] == "contact"))
+    assert "choose one with --event ID" in run(
+        "simulate", "collision", "--from", str(replay_dir), "-o", str(tmp_path / "never")).stderr
+    r = run("simulate", "collision", "--from", str(replay_dir), "--event", first, "--reaction",
+            "stop", "-o", str(out))
     assert r.returncode == 0, r.stderr
     assert "re-flown at 0.80 m/s into a polycarbonate plane, reaction stop" in r.stdout
     scen = json.loads((out / "scenario.json").read_text())
@@ -109,11 +116,11 @@ def test_the_command_and_its_refusals(replayed, tmp_path: Path, run) -> None:
     assert "run.json" in refused("--from", str(tmp_path))
     assert "no such event" in refused("--from", str(replay_dir), "--event", "9")
     assert "expected a collision, got a contact event" in refused(
-        "--from", str(replay_dir), "--event", "2")
+        "--from", str(replay_dir), "--event", contact)
     assert "--material: expected one of polycarbonate, polystyrene" in refused(
-        "--from", str(replay_dir), "--material", "glass")
-    assert "--speed: applies to the wall and block scenarios, not collision" in refused(
-        "--from", str(replay_dir), "--speed", "1")
+        "--from", str(replay_dir), "--event", first, "--material", "glass")
+    assert "--speed: applies to the wall, block, bounce and fast scenarios, not collision" in \
+        refused("--from", str(replay_dir), "--event", first, "--speed", "1")
     assert not (tmp_path / "never").exists()
     r = run("simulate", "wall", "-o", str(tmp_path / "never"), "--from", str(replay_dir))
     assert r.returncode == 2 and "--from: applies to the collision scenario, not wall" in r.stderr
@@ -138,13 +145,16 @@ def test_a_push_is_not_re_flown() -> None:
 
 
 def _edited(replay_dir: Path, tmp: Path, edit) -> Path:
-    """A copy of the replay directory whose collision event is changed by ``edit(event, run)``."""
+    """A copy of the replay directory whose first collision event is changed by
+    ``edit(event, run)``; the later collisions (the vehicle bouncing back into the wall) are
+    left out, so that the copy has one collision to re-fly."""
     import shutil
 
     d = tmp / "edited"
     shutil.copytree(replay_dir, d)
     run = json.loads((d / "run.json").read_text())
     ev = next(e for e in run["events"] if e["kind"] == "collision")
+    run["events"] = [e for e in run["events"] if e is ev or e["kind"] != "collision"]
     edit(ev, run)
     (d / "run.json").write_text(json.dumps(run))
     return d

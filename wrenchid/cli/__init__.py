@@ -157,6 +157,7 @@ FLAGS: dict[str, str] = {
     "detector": "--detector",
     "k_sigma": "--k-sigma",
     "margin": "--margin",
+    "attach": "--attach",
     "logs": "FREE_FLIGHT_LOG",
 }
 """Library parameter name -> the option that sets it. Library messages name a parameter in

@@ -74,7 +74,9 @@ polystyrene block, heavily filtered estimate; --reaction, --speed, --force-limit
 collision found by wrenchid replay, re-flown with another reaction; --from REPLAY_DIR, --event ID,
 --reaction, --material, --normal, --force-limit, --vehicle), multi-collision (Fig. 20), load
 (Fig. 17; --virtual-mass, --load-mass), wind-wall, takeoff-landing, ft-stand (Table IV on a F/T
-sensor), excitation (identification flight).
+sensor), excitation (identification flight), bounce (bouncing off a wall and hitting it again;
+--speed), payload (a payload hung in hover from 3 s to 7 s; --load-mass, --attach), fast (dashes
+at 4 m/s under drag; --speed).
 Stamps count from --start-time (default 2017-12-14T00:00:00Z)."""
 
 
@@ -96,7 +98,8 @@ ReactionOpt = Annotated[
                  "admittance or impedance."),
 ]
 SpeedOpt = Annotated[
-    float | None, typer.Option("--speed", help="wall, block: impact speed (m/s), default 1.")
+    float | None, typer.Option("--speed", help="wall, block: impact speed (m/s), default 1; "
+                               "bounce: approach speed, 0.8; fast: dash speed, 4.")
 ]
 ForceLimitOpt = Annotated[
     float | None,
@@ -108,7 +111,13 @@ VirtualMassOpt = Annotated[
     float | None, typer.Option("--virtual-mass", help="load: M_v (kg), default 0.25.")
 ]
 LoadMassOpt = Annotated[
-    float | None, typer.Option("--load-mass", help="load: attached mass (kg), 0.1.")
+    float | None, typer.Option("--load-mass", help="load: attached mass (kg), 0.1; "
+                               "payload: 0.102 (1 N).")
+]
+AttachOpt = Annotated[
+    str | None,
+    typer.Option("--attach", help="payload: where it hangs, X,Y,Z (m, body FRD; default under "
+                 "the body origin on the hull's bottom face), e.g. --attach=0.08,0.05,0.03."),
 ]
 DurationOpt = Annotated[float | None, typer.Option("--duration", help="Simulated time (s).")]
 RateOpt = Annotated[
@@ -148,10 +157,11 @@ TruthOpt = Annotated[
                  "flags, float32: about an eighth of the size)."),
 ]
 
-_SCENARIO_OPTIONS = (("reaction", "wall block collision"), ("speed", "wall block"),
+_SCENARIO_OPTIONS = (("reaction", "wall block collision"), ("speed", "wall block bounce fast"),
                      ("force_limit", "wall block collision"), ("virtual_mass", "load"),
-                     ("load_mass", "load"), ("from", "collision"), ("event", "collision"),
-                     ("material", "collision"), ("normal", "collision"))
+                     ("load_mass", "load payload"), ("from", "collision"),
+                     ("event", "collision"), ("material", "collision"), ("normal", "collision"),
+                     ("attach", "payload"))
 """The scenario options and the scenarios they apply to."""
 
 
@@ -167,6 +177,7 @@ def simulate_command(
     load_mass: LoadMassOpt = None, duration: DurationOpt = None, rate: RateOpt = None,
     source: FromOpt = None, event: EventOpt = None, material: MaterialOpt = None,
     normal: NormalOpt = None, start_time: StartTimeOpt = None, truth: TruthOpt = "full",
+    attach: AttachOpt = None,
 ) -> None:
     from wrenchid.sim.output import summarise, write_outputs
     from wrenchid.sim.runner import START_NS
@@ -176,7 +187,7 @@ def simulate_command(
     options = _scenario_options(scenario, {
         "reaction": reaction, "speed": speed, "force_limit": force_limit,
         "virtual_mass": virtual_mass, "load_mass": load_mass, "from": source, "event": event,
-        "material": material, "normal": normal})
+        "material": material, "normal": normal, "attach": attach})
     sc = _scenario(scenario, vehicle, source, event, duration, rate, options)
     if start_ns + round(sc.duration * 1e9) > _INT64_MAX:
         raise ConfigError(f"--start-time: expected a start whose last stamp fits in int64 "
@@ -220,8 +231,8 @@ def _scenario_options(scenario: str, given: dict[str, Any]) -> dict[str, Any]:
                 else names[0]
             noun = "scenarios" if len(names) > 1 else "scenario"
             raise ConfigError(f"{flag}: applies to the {which} {noun}, not {scenario}")
-        if name == "normal":
-            options[name] = tuple(parse_numbers(str(value), "--normal", (3,), what="X,Y,Z"))
+        if name in ("normal", "attach"):
+            options[name] = tuple(parse_numbers(str(value), f"--{name}", (3,), what="X,Y,Z"))
         elif name not in ("from", "event"):
             options[name] = value
     return options

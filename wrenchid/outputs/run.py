@@ -396,10 +396,13 @@ def _bias(n: Node) -> BiasReport:
 
 
 def _contact(n: Node) -> Contact:
+    nan3 = np.full(3, np.nan)
+    body, world = n["force_body"].opt_numbers(3), n["force_world"].opt_numbers(3)
     return Contact(n["event_id"].integer(), n["point"].numbers(3), n["alpha"].number(),
                    n["plane_point"].numbers(3), n["normal"].numbers(3),
                    n["normal_body"].numbers(3), n["force"].number(), n["n_samples"].integer(),
-                   n["hit_fraction"].number(), n["spread"].number(), n["flags"].texts())
+                   n["hit_fraction"].number(), n["spread"].number(), n["flags"].texts(),
+                   nan3 if body is None else body, nan3 if world is None else world)
 
 
 @dataclass(frozen=True, eq=False)

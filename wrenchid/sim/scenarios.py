@@ -23,7 +23,14 @@ ft-stand           Table IV: the coaxial hexacopter bolted to a six-axis F/T sen
                    through steps and ramps; commanded and measured speeds, currents, F/T wrench
 excitation         the coaxial hexacopter in free flight following a multi-sine reference in
                    x, y, z and yaw, for the inertia and CoG fit
+bounce             the Hummingbird at 0.8 m/s (``speed``) into a polycarbonate wall with no
+                   reaction: it bounces off and hits it again, several times 0.6-0.8 s apart
+payload            hover; a payload (``load_mass``, 1 N of weight) hung at ``attach`` from 3 s to
+                   7 s, under the body origin or off it (a CoG offset)
+fast               free flight with dashes at 4 m/s (``speed``) under the vehicle's drag
 =================  ==============================================================================
+
+The last three are in :mod:`wrenchid.sim.detection_scenarios`.
 
 Each builder returns a :class:`~wrenchid.sim.runner.Scenario`; :func:`build` picks one by name.
 The flight scenarios default to the Hummingbird of Table III, the stand and excitation scenarios
@@ -41,17 +48,23 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wrenchid.detect import DetectorConfig, StreamingDetector
 from wrenchid.errors import ConfigError
-from wrenchid.estimate import EstimatorGains, StreamingEstimator
 from wrenchid.frames import GRAVITY, quat_to_matrix
-from wrenchid.sim.contact import FLOOR, POLYCARBONATE, POLYSTYRENE, ContactMaterial, Plane
+from wrenchid.sim.contact import POLYCARBONATE, POLYSTYRENE, ContactMaterial, Plane
 from wrenchid.sim.control import CascadedController, Impedance
+from wrenchid.sim.detection_scenarios import bounce, fast, payload
 from wrenchid.sim.forces import AppliedForce
 from wrenchid.sim.interface import ControlInput, Controller, ControlOutput
 from wrenchid.sim.physics import contact_points
-from wrenchid.sim.reflex import REACTIONS, fig12_impedance, reflex_controller
+from wrenchid.sim.reflex import REACTIONS, fig12_impedance
 from wrenchid.sim.runner import Scenario
+from wrenchid.sim.scenario_parts import cascade as _cascade
+from wrenchid.sim.scenario_parts import common as _common
+from wrenchid.sim.scenario_parts import front as _front
+from wrenchid.sim.scenario_parts import half_height as _half_height
+from wrenchid.sim.scenario_parts import landed_z as _landed_z
+from wrenchid.sim.scenario_parts import online_estimator as _estimator
+from wrenchid.sim.scenario_parts import reflex as _reflex
 from wrenchid.sim.sensors import SensorSuite
 from wrenchid.sim.trajectory import Trajectory, Waypoint
 from wrenchid.sim.wind import Gust, WindModel
@@ -78,6 +91,7 @@ DEFAULT_VEHICLES = {
     "multi-collision": "hummingbird",
     "load": "hummingbird", "wind-wall": "hummingbird", "takeoff-landing": "hummingbird",
     "ft-stand": "coaxial_hexacopter", "excitation": "coaxial_hexacopter",
+    "bounce": "hummingbird", "payload": "hummingbird", "fast": "hummingbird",
 }
 
 
@@ -151,31 +165,6 @@ class Armed:
 # ---- online estimation and detection -------------------------------------------------------
 
 
-def _estimator(k_force: float = 50.0, k_torque: float = 30.0) -> Callable[[Vehicle, float], Any]:
-    def make(vehicle: Vehicle, dt: float) -> Any:
-        return StreamingEstimator(vehicle, EstimatorGains(k_force, k_torque), dt, "hybrid")
-
-    return make
-
-
-def _detector(vehicle: Vehicle, **kw: Any) -> Callable[[float], Any]:
-    def make(dt: float) -> Any:
-        return StreamingDetector(DetectorConfig.for_vehicle(vehicle, **kw), dt)
-
-    return make
-
-
-def _cascade(vehicle: Vehicle, dt: float) -> Controller:
-    return CascadedController(vehicle)
-
-
-def _reflex(reaction: str, **settings: Any) -> Callable[[Vehicle, float], Controller]:
-    def make(vehicle: Vehicle, dt: float) -> Controller:
-        return reflex_controller(vehicle, reaction, **settings)
-
-    return make
-
-
 def _armed(factory: Callable[[Vehicle, float], Controller], t_arm: float,
            t_disarm: float | None, reflex_window: tuple[float, float] | None = None,
            ) -> Callable[[Vehicle, float], Controller]:
@@ -183,36 +172,6 @@ def _armed(factory: Callable[[Vehicle, float], Controller], t_arm: float,
         return Armed(factory(vehicle, dt), t_arm, t_disarm, vehicle.n_rotors, reflex_window)
 
     return make
-
-
-def _half_height(vehicle: Vehicle) -> float:
-    """Distance from the body origin to the lowest hull point (m)."""
-    if vehicle.hull is None:
-        return 0.0
-    return float(np.max(vehicle.hull.vertices[:, 2]))
-
-
-def _front(vehicle: Vehicle) -> float:
-    """Distance from the body origin to the foremost hull point (m)."""
-    if vehicle.hull is None:
-        return float(np.max(vehicle.positions[:, 0]))
-    return float(np.max(vehicle.hull.vertices[:, 0]))
-
-
-def _landed_z(vehicle: Vehicle, material: ContactMaterial = FLOOR) -> float:
-    """Body-origin height (NED z) of the vehicle resting on the floor at z = 0."""
-    h = _half_height(vehicle)
-    n_feet = 4
-    if vehicle.hull is not None:
-        zmax = vehicle.hull.vertices[:, 2].max()
-        n_feet = max(1, int(np.count_nonzero(np.isclose(vehicle.hull.vertices[:, 2], zmax))))
-    sink = (vehicle.mass * GRAVITY / (n_feet * material.stiffness)) ** (1.0 / material.exponent)
-    return float(-h + sink)
-
-
-def _common(vehicle: Vehicle, k_force: float = 50.0, k_torque: float = 30.0,
-            **detector: Any) -> dict[str, Any]:
-    return {"estimator": _estimator(k_force, k_torque), "detector": _detector(vehicle, **detector)}
 
 
 # ---- the scenarios ---------------------------------------------------------------------------
@@ -681,6 +640,9 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "takeoff-landing": takeoff_landing,
     "ft-stand": ft_stand,
     "excitation": excitation,
+    "bounce": bounce,
+    "payload": payload,
+    "fast": fast,
 }
 """Scenario name -> builder ``(vehicle, duration=None, **options) -> Scenario``."""
 
