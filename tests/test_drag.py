@@ -18,9 +18,11 @@ from wrenchid.estimate import (
     EstimatorInput,
     compensate_drag,
     drag_force,
+    drag_regressors,
     estimate,
     first_order_lowpass,
 )
+from wrenchid.estimate import drag as drag_module
 from wrenchid.estimate.drag import body_velocity, drag_rate, flight_velocity
 from wrenchid.frames import quat_normalize, quat_to_matrix
 from wrenchid.vehicle import Vehicle, load_vehicle
@@ -118,3 +120,27 @@ def test_velocity_from_the_position_when_there_is_no_velocity_stream(
     assert got is not None and "derivative of the position" in got[2]
     np.testing.assert_allclose(got[0][1:-1], fast_flight.velocity[1:-1],  # type: ignore[attr-defined]
                                atol=1e-3)
+
+
+def test_drag_force_block_by_block_is_the_regressors_times_the_coefficients(
+        hummingbird: Vehicle, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    """drag_force works in blocks of samples (memory on long logs): with blocks of 7 samples
+    over 50 (a ragged last block), it equals ``drag_regressors @ [D, k_d]`` (built at once,
+    an independent path) to rounding; without rotor speeds only the body drag is left, and
+    drag_rate is then D on every sample."""
+    veh = replace(_tilted(hummingbird), drag=np.array(DRAG), rotor_drag=ROTOR_DRAG)
+    n = 50
+    q = quat_normalize(rng.normal(size=(n, 4)))
+    v = rng.normal(scale=3.0, size=(n, 3))
+    w = rng.uniform(300.0, 800.0, size=(n, 4))
+    coef = np.array([*DRAG, ROTOR_DRAG])
+    whole = drag_force(veh, q, v, w)
+    monkeypatch.setattr(drag_module, "_BLOCK", 7)
+    got = drag_force(veh, q, v, w)
+    np.testing.assert_allclose(got, drag_regressors(veh, q, v, w) @ coef, rtol=1e-12,
+                               atol=1e-12)
+    np.testing.assert_array_equal(got, whole)
+    body = drag_force(veh, q, v, None)
+    np.testing.assert_allclose(body, -np.array(DRAG) * body_velocity(q, v), rtol=1e-12,
+                               atol=1e-12)
+    np.testing.assert_array_equal(drag_rate(veh, None, n), np.broadcast_to(DRAG, (n, 3)))

@@ -100,26 +100,39 @@ def _coefficients(vehicle: Vehicle) -> FloatArray:
     return np.array([*d, 0.0 if vehicle.rotor_drag is None else float(vehicle.rotor_drag)])
 
 
+_BLOCK = 1 << 16
+"""Samples per block: the rotations' temporaries stay small on hour-long logs."""
+
+
 def drag_force(vehicle: Vehicle, attitude: FloatArray, velocity: FloatArray,
                rotor_speed: FloatArray | None) -> FloatArray:
     """(n, 3) the modelled drag (N, body FRD) of the vehicle's ``drag`` and ``rotor_drag``:
-    ``drag_regressors(...) @ [D_x, D_y, D_z, k_d]``, without building the regressors."""
+    ``drag_regressors(...) @ [D_x, D_y, D_z, k_d]``, computed block by block without building
+    the regressors."""
     c = _coefficients(vehicle)
-    v_b = body_velocity(attitude, velocity)
-    out: FloatArray = -c[:3] * v_b
-    if rotor_speed is not None and c[3] != 0.0:
-        out -= c[3] * _in_plane(vehicle, v_b, rotor_speed)
+    q = np.asarray(attitude, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    n = v.shape[0]
+    out = np.empty((n, 3))
+    for lo in range(0, n, _BLOCK):
+        hi = min(n, lo + _BLOCK)
+        v_b = body_velocity(q[lo:hi], v[lo:hi])
+        blk = -c[:3] * v_b
+        if rotor_speed is not None and c[3] != 0.0:
+            blk -= c[3] * _in_plane(vehicle, v_b, np.asarray(rotor_speed[lo:hi], dtype=float))
+        out[lo:hi] = blk
     return out
 
 
 def drag_rate(vehicle: Vehicle, rotor_speed: FloatArray | None, n: int) -> FloatArray:
     """(n, 3) drag per unit air speed along each body axis (N·s/m): D_j + k_d Σ_i |ω_i| (1 −
-    n_i,j²)."""
+    n_i,j²); a read-only broadcast of D when there is no rotor drag."""
     c = _coefficients(vehicle)
-    out = np.broadcast_to(c[:3], (n, 3)).copy()
-    if rotor_speed is not None and c[3] > 0:
-        w = np.abs(np.asarray(rotor_speed, dtype=float))
-        out += c[3] * (w @ (1.0 - vehicle.axes ** 2))
+    if rotor_speed is None or c[3] == 0.0:
+        const: FloatArray = np.broadcast_to(c[:3], (n, 3))
+        return const
+    w = np.abs(np.asarray(rotor_speed, dtype=float))
+    out: FloatArray = c[:3] + c[3] * (w @ (1.0 - vehicle.axes ** 2))
     return out
 
 
@@ -205,8 +218,10 @@ def compensate_drag(est: WrenchEstimate, vehicle: Vehicle, flight: Flight,
         return None
     velocity, valid, source = got
     speeds = flight_rotor_speeds(flight) if coef[3] > 0 else None
-    raw = drag_force(vehicle, attitude, np.where(valid[:, None], velocity, 0.0), speeds)
+    raw = drag_force(vehicle, attitude, velocity, speeds)
+    raw[~valid] = 0.0  # no velocity, no drag model: those samples are out of detection anyway
     lp = first_order_lowpass(raw, est.gains.k_force, est.dt)
+    del raw
     comp = WrenchEstimate(est.t, est.force - lp, est.torque, est.method, est.gains,
                           est.torque_model, est.t0_ns)
     return DragCompensation(comp, lp, drag_rate(vehicle, speeds, len(est)), valid, coef, source,
