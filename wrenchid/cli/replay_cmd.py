@@ -108,8 +108,8 @@ def _drag_line(result: ReplayResult) -> str:
     return "not applied: the log has no velocity or position for the air velocity"
 
 
-def summary(result: ReplayResult, out: Path) -> str:
-    """The text printed after a replay."""
+def summary(result: ReplayResult, out: Path, mcap: bool = False) -> str:
+    """The text printed after a replay (``mcap``: ``results.mcap`` was written too)."""
     est, det, fl = result.estimate, result.detection, result.flight
     lines = [
         f"log:        {result.log} ({result.log_format}), {len(fl)} samples at "
@@ -149,7 +149,7 @@ def summary(result: ReplayResult, out: Path) -> str:
             text += f" ({', '.join(c.flags)})"
         lines.append(text)
     lines.append(f"wrote:      {out / 'estimate.parquet'}, {out / 'events.csv'}, "
-                 f"{out / 'run.json'}")
+                 f"{out / 'run.json'}" + (f", {out / 'results.mcap'}" if mcap else ""))
     return "\n".join(lines)
 
 
@@ -198,6 +198,10 @@ def register(app: typer.Typer) -> None:
         no_drag: Annotated[bool, typer.Option(
             "--no-drag", help="Do not subtract the vehicle file's drag model (drag, "
             "rotor_drag) from the estimate before detection.")] = False,
+        mcap: Annotated[bool, typer.Option(
+            "--mcap/--no-mcap", help="Also write results.mcap (ROS 2 messages stamped with the "
+            "log's clock, REP-103 frames) to open beside the log in Foxglove or PlotJuggler "
+            "(default: on).")] = True,
     ) -> None:
         """Estimate the external wrench, detect collisions, loads, contacts, takeoff and
         landing, and locate the contacts on the hull and in the world."""
@@ -216,7 +220,7 @@ def register(app: typer.Typer) -> None:
         )
         veh = load_vehicle(vehicle)
         result = run_replay(log, veh, opts)
-        write_replay(result, output)
+        write_replay(result, output, mcap=mcap)
         for w in result.warnings:
             warn(w)
-        typer.echo(summary(result, output))
+        typer.echo(summary(result, output, mcap))
