@@ -180,6 +180,8 @@ def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, Mod
                 undetermined(i, f"standard error {p.std_error * 1e3:.3g} mm")
                 continue
             cog["xyz".index(parts[1])] = p.value
+        elif parts[0] == "drag" or p.key == "rotor_drag":
+            v = _with_drag(v, p)
         elif p.key == "mass":
             if p.value > 0:
                 v = replace(v, mass=float(p.value))
@@ -194,6 +196,16 @@ def apply_parameters(vehicle: Vehicle, result: ModeResult) -> tuple[Vehicle, Mod
     if any(p.key.startswith("cog.") and p.applied for p in params):
         v = replace(v, cog=cog)
     return v, replace(result, parameters=tuple(params), warnings=tuple(warnings))
+
+
+def _with_drag(vehicle: Vehicle, p: ParameterEstimate) -> Vehicle:
+    """The vehicle with one drag estimate written (``drag.<x|y|z>`` or ``rotor_drag``); the
+    other body-drag axes keep their value, or 0 when the file had no drag."""
+    if p.key == "rotor_drag":
+        return replace(vehicle, rotor_drag=float(p.value))
+    d = np.zeros(3) if vehicle.drag is None else np.array(vehicle.drag, dtype=float)
+    d["xyz".index(p.key.split(".")[1])] = p.value
+    return replace(vehicle, drag=d)
 
 
 def _unless_unphysical(params: list[ParameterEstimate], inertia: FloatArray

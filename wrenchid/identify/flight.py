@@ -1,4 +1,5 @@
-"""``flight`` mode: inertia and CoG from free flight, mass or k_T from the thrust balance.
+"""``flight`` mode: inertia and CoG from free flight, mass or k_T from the thrust balance,
+body and rotor drag (:mod:`wrenchid.identify.flight_drag`).
 
 Rotational dynamics, eq. (2) with ``m_e ≈ 0`` in free flight, is linear in the inertia 𝓘 and the
 CoG offset r_g once the control torque m is known from the rotor speeds through the identified
@@ -37,6 +38,7 @@ from wrenchid.errors import ConfigError, DataError
 from wrenchid.estimate.propulsion import has_commands_only
 from wrenchid.frames import GRAVITY
 from wrenchid.identify.commands import identify_command_flight
+from wrenchid.identify.flight_drag import fit_drag
 from wrenchid.identify.inputs import rotor_inputs
 from wrenchid.identify.prepare import (
     Telemetry,
@@ -114,6 +116,8 @@ class FlightOptions:
         delay_s: delay of the rotor-speed telemetry behind the IMU (s), for every log; None
             estimates it per log (the shift within ±``max_delay_s`` that best fits eq. (2)).
         max_delay_s: search range of the delay estimate (s).
+        drag: whether to fit the body drag D and the rotor drag k_d from the translational
+            balance (logs with a velocity or position; :mod:`wrenchid.identify.flight_drag`).
     """
 
     holdout: float = 0.3
@@ -125,6 +129,7 @@ class FlightOptions:
     cog_torque: Literal["gravity", "accelerometer"] = "gravity"
     delay_s: float | None = None
     max_delay_s: float = 0.04
+    drag: bool = True
 
 
 @dataclass
@@ -482,12 +487,15 @@ def identify_flight(
     warnings = _apply_delays(logs, vehicle, o)
     thrust = _thrust_balance(logs, vehicle, o, _hover_fit(vehicle, o))
     rot = _rotational(logs, vehicle, o, thrust, upstream)
-    fits = [f for f in (thrust.record, rot.record) if f is not None]
+    drag, drag_fit, drag_warnings = (fit_drag(logs, vehicle, thrust.kt_rotor, thrust.mass, o.loss,
+                                              logs[0].cutoff) if o.drag else ([], None, []))
+    fits = [f for f in (thrust.record, drag_fit, rot.record) if f is not None]
     frames = {f.frame: fr for f, fr in ((thrust.record, thrust.frame), (rot.record, rot.frame))
               if f is not None and f.frame is not None and fr is not None}
-    return ModeResult(mode="flight", parameters=tuple(thrust.params + rot.params),
+    return ModeResult(mode="flight", parameters=tuple(thrust.params + rot.params + drag),
                       fits=tuple(fits), data=data_used(logs, formats, "flight"), frames=frames,
-                      warnings=tuple(dict.fromkeys(warnings + thrust.warnings + rot.warnings)))
+                      warnings=tuple(dict.fromkeys(warnings + thrust.warnings + rot.warnings
+                                                   + drag_warnings)))
 
 
 def _delay_method(logs: Sequence[_Log]) -> dict[str, object]:

@@ -54,7 +54,8 @@ class ParameterEstimate:
 
     Attributes:
         key: where it goes in the vehicle file: ``propulsion.<group>.<k_t|k_q|c_t|c_q|i_r|k_q0|
-            k_q1>``, ``inertia.<xx|yy|zz|xy|xz|yz>``, ``cog.<x|y|z>`` or ``mass``.
+            k_q1>``, ``inertia.<xx|yy|zz|xy|xz|yz>``, ``cog.<x|y|z>``, ``drag.<x|y|z>``,
+            ``rotor_drag`` or ``mass``.
         value: the estimate (SI units, see ``unit``).
         std_error: standard error (autocorrelation-robust, see wrenchid.identify.regression).
         ci95: the 95 % confidence interval (low, high).
