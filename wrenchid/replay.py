@@ -48,11 +48,15 @@ from wrenchid.logs import open_log
 from wrenchid.recording import ReadOptions
 from wrenchid.vehicle import Vehicle
 
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
 __all__ = [
     "ONSET_WINDOW",
     "STREAMS",
     "ReplayOptions",
     "ReplayResult",
+    "detect_and_isolate",
     "onset_state",
     "plausibility_warnings",
     "run_replay",
@@ -261,20 +265,11 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
     if opts.method == "momentum":
         used.append("velocity" if flight.has("velocity") else "position")
     valid = flight.valid_all(used)
-    velocity = flight.data.get("velocity")
     position = flight.data.get("position")
-    drag = compensate_drag(est, vehicle, flight, inp.attitude) if opts.drag else None
-    est_free = est if drag is None else drag.estimate  # drag removed
+    drag, det, iso, threshold_notes = detect_and_isolate(est, flight, vehicle, opts,
+                                                         inp.attitude, valid)
     if drag is not None:
         valid = valid & drag.valid
-    det_cfg, given, threshold_notes = with_vehicle_thresholds(opts.detector, vehicle,
-                                                              opts.gains.k_force)
-    det = detect(est_free, det_cfg, mass=vehicle.mass, attitude=inp.attitude,
-                 velocity=velocity, position=position, valid=valid,
-                 drag_rate=None if drag is None else drag.rate)
-    det = replace(det, sources={**det.sources, **given})
-    iso = isolate(det, est_free, vehicle, attitude=inp.attitude, position=position,
-                  config=opts.isolation)
     bias = bias_report(est, det.free_flight())
 
     warnings: list[str] = [i.message for i in flight.issues]
@@ -304,7 +299,42 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
                         tuple(warnings), drag=drag)
 
 
-FloatArray = NDArray[np.float64]
+def detect_and_isolate(est: WrenchEstimate, flight: Flight, vehicle: Vehicle,
+                       opts: ReplayOptions, attitude: FloatArray, valid: BoolArray
+                       ) -> tuple[DragCompensation | None, Detection, Isolation, list[str]]:
+    """The stages after the estimate: the drag model removed, detection, isolation.
+
+    Args:
+        est: the external-wrench estimate on the flight's grid (n samples), drag included.
+        flight: the aligned streams (velocity or position for the drag's air velocity and the
+            detector's wind test, position for the contact planes, rotor speeds for the rotor
+            drag).
+        vehicle: mass, hull, drag coefficients and the ``detector:`` thresholds.
+        opts: ``drag`` (remove the drag model), ``detector`` (explicit settings win over the
+            vehicle file's thresholds), ``isolation``, ``gains`` (the thresholds are used only
+            with the K_I,f they were measured with).
+        attitude: (n, 4) quaternions, body to world NED.
+        valid: (n,) samples where the estimate's inputs are valid (no events elsewhere).
+
+    Returns:
+        ``(drag, detection, isolation, notes)``: the drag removed (None without coefficients,
+        velocity or ``opts.drag``), the detection on the drag-free estimate with each
+        threshold's source, the contacts, and the threshold notes for the user.
+    """
+    drag = compensate_drag(est, vehicle, flight, attitude) if opts.drag else None
+    est_free = est if drag is None else drag.estimate  # drag removed
+    if drag is not None:
+        valid = valid & drag.valid
+    position = flight.data.get("position")
+    det_cfg, given, notes = with_vehicle_thresholds(opts.detector, vehicle, opts.gains.k_force)
+    det = detect(est_free, det_cfg, mass=vehicle.mass, attitude=attitude,
+                 velocity=flight.data.get("velocity"), position=position, valid=valid,
+                 drag_rate=None if drag is None else drag.rate)
+    det = replace(det, sources={**det.sources, **given})
+    iso = isolate(det, est_free, vehicle, attitude=attitude, position=position,
+                  config=opts.isolation)
+    return drag, det, iso, notes
+
 
 MAX_UPSAMPLING = 4.0
 """Largest ``rate_hz`` as a multiple of the IMU's rate."""

@@ -113,3 +113,30 @@ def test_cli_writes_the_drag(cli: object, drag_flights: dict[str, object], bare:
     assert v.rotor_drag is not None and v.rotor_drag > 0
     params = v.identification["parameters"]  # type: ignore[index]
     assert params["drag.z"]["ci95"][0] <= DRAG[2] <= params["drag.z"]["ci95"][1]
+
+
+@pytest.mark.shared_data
+def test_real_crazyflie_flights_agree_on_the_drag(shared_data: Path) -> None:
+    """Two different real Crazyflie flights (nanodrone-sysid-benchmark, the authors' published
+    model, no drag in the file): ``random1`` determines the body drag in the rotor plane,
+    ``multisine`` the rotor drag instead (its body drag comes out negative and is not written),
+    yet the rotor-plane drag they write, D_j + k_d Σω at hover rotor speeds, agrees within
+    15 % on each axis, and the vertical drag D_z within 10 %: one vehicle's air, two flights."""
+    from wrenchid.identify.api import IdentifyOptions, identify
+
+    veh = load_vehicle(VEHICLES / "crazyflie21_brushless.yaml")
+    root = shared_data / "nanodrone-sysid-benchmark" / "processed" / "train"
+    sum_w = float(np.sum(veh.hover_speeds()))
+    plane, vertical = {}, {}
+    for flight in ("random1", "multisine"):
+        res = identify([root / f"{flight}_20251017_run1.parquet"], veh,
+                       IdentifyOptions(mode="flight"))
+        v = res.vehicle
+        assert v.drag is not None or v.rotor_drag is not None, flight
+        d = np.zeros(3) if v.drag is None else np.asarray(v.drag, dtype=float)
+        plane[flight] = d[:2] + (v.rotor_drag or 0.0) * sum_w
+        vertical[flight] = d[2]
+        drag = {p.key: p for p in res.parameters if p.fit == "flight.drag"}
+        assert all(p.applied or p.note for p in drag.values())
+    np.testing.assert_allclose(plane["random1"], plane["multisine"], rtol=0.15)
+    assert vertical["random1"] == pytest.approx(vertical["multisine"], rel=0.10)
