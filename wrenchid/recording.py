@@ -63,6 +63,7 @@ __all__ = [
     "finalize_series",
     "parse_topic_overrides",
     "resolve_candidates",
+    "rotor_speed_unit_hint",
     "stream_columns",
 ]
 
@@ -347,6 +348,9 @@ class ReadOptions:
         n_rotors: expected number of rotors, when known (checks rotor stream widths).
         streams: the streams wanted (None: every stream found); readers may skip the rest.
         strict: turn reader issues (sorted stamps, dropped non-finite samples) into errors.
+        sample_rate_hz: the rate (Hz) of the rows of a tabular log without a time column
+            (a stand export that logs one row per period); None: such logs are refused, or
+            stamped at a nominal rate where time does not matter (steady-state sweeps).
     """
 
     topics: Mapping[str, TopicSpec] = field(default_factory=dict)
@@ -356,6 +360,7 @@ class ReadOptions:
     n_rotors: int | None = None
     streams: frozenset[str] | None = None
     strict: bool = False
+    sample_rate_hz: float | None = None
 
     @classmethod
     def build(
@@ -365,12 +370,20 @@ class ReadOptions:
         frame: Literal["auto", "ros", "ned"] = "auto",
         streams: Iterable[str] | None = None,
         strict: bool = False,
+        sample_rate_hz: float | None = None,
     ) -> ReadOptions:
         """Options from a vehicle (topics, pole pairs, F/T pose) and ``topic_args`` overrides
         (``STREAM=TOPIC[:field]``, as on the command line).
 
         ``topic_args`` win over the vehicle file's ``topics:``.
+
+        Raises:
+            ConfigError: a ``sample_rate_hz`` that is not a positive finite rate.
         """
+        if sample_rate_hz is not None and not (math.isfinite(sample_rate_hz)
+                                               and 0 < sample_rate_hz <= 1e6):
+            raise ConfigError(f"`sample_rate_hz`: expected a rate above 0 and at most 1 MHz, got "
+                              f"{sample_rate_hz}", param="sample_rate_hz")
         topics: dict[str, TopicSpec] = {}
         n_rotors = pole_pairs = ft = None
         if vehicle is not None:
@@ -389,6 +402,7 @@ class ReadOptions:
             n_rotors=n_rotors,
             streams=frozenset(streams) if streams is not None else None,
             strict=strict,
+            sample_rate_hz=sample_rate_hz,
         )
 
     def wants(self, stream: str) -> bool:
@@ -573,6 +587,9 @@ def finalize_series(
         raise LogError(f"{path}: {name} ({where}): expected finite samples, got none")
     unit = source.unit
     if name == "rotor_speed":
+        hint = rotor_speed_unit_hint(v, source.unit)
+        if hint is not None:
+            issues.append(Issue("other", name, f"{path}: {name} ({where}): {hint}"))
         v = _rotor_speed_rad_s(v, source.unit, options, f"{path}: {name} ({where})")
         unit = "rad/s"
     if name == "ft_wrench" and v.shape[1] == 6:
@@ -589,6 +606,38 @@ def finalize_series(
         )
     cols = columns if columns is not None else stream_columns(name, v.shape[1])
     return Series(name=name, t_ns=t, values=v, columns=cols, source=source, unit=unit)
+
+
+def rotor_speed_unit_hint(values: FloatArray, unit: str) -> str | None:
+    """What a rotor-speed stream looks like when it is not rotor speeds, or None.
+
+    Two mix-ups are common: ESC pulse widths (PWM, µs: integers, mostly 900-2100, a floor
+    near 1000 where the motors idle) and normalised motor commands (every value within 0..1,
+    where a turning rotor is hundreds of rad/s or thousands of rpm).
+
+    Args:
+        values: (n, k) the samples as logged, before any unit conversion.
+        unit: the unit the source gives them (``rpm``, ``erpm``, ``rad/s`` or empty).
+    """
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if v.size < 10:
+        return None
+    stated = f"in {unit}" if unit else "without a unit"
+    if float(v.min()) >= -1e-9 and float(v.max()) <= 1.0 + 1e-9 and float(v.max()) > 0.01:
+        return (f"every value lies within 0..1 (largest {float(v.max()):.3g}), which looks like "
+                f"normalised motor commands (unit 1), not rotor speeds {stated}: a turning "
+                "rotor is hundreds of rad/s; map the commands to actuator_command with `topics`")
+    nz = v[v != 0]
+    if nz.size < 10 or not np.all(np.abs(nz - np.round(nz)) < 1e-6):
+        return None
+    inside = float(np.mean((nz >= 900) & (nz <= 2100)))
+    floor = float(np.percentile(nz, 1))
+    if inside >= 0.9 and 850 <= floor <= 1150 and float(nz.max()) <= 2200:
+        return (f"the values are integers, {inside:.0%} within 900-2100 with a floor near "
+                f"{floor:.0f}, which looks like ESC pulse widths (PWM, µs), not rotor speeds "
+                f"{stated}; map them to esc_signal (or actuator_command in µs) with `topics`")
+    return None
 
 
 def _rotor_speed_rad_s(v: FloatArray, unit: str, options: ReadOptions, where: str) -> FloatArray:

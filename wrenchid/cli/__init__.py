@@ -114,6 +114,7 @@ FLAGS: dict[str, str] = {
     "start_s": "--start",
     "end_s": "--end",
     "rate_hz": "--rate",
+    "sample_rate_hz": "--rate",
     "holdout": "--holdout",
     "hover": "--hover",
     "scheduler": "--scheduler",
@@ -159,6 +160,8 @@ FLAGS: dict[str, str] = {
     "margin": "--margin",
     "attach": "--attach",
     "logs": "FREE_FLIGHT_LOG",
+    "rotor_efficiency": "--rotor-efficiency",
+    "log": "--log",
 }
 """Library parameter name -> the option that sets it. Library messages name a parameter in
 backquotes (```topics``` ...); :func:`cli_text` shows the option instead."""
