@@ -21,7 +21,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wrenchid.align import Flight, align
-from wrenchid.detect import Detection, DetectorConfig, detect
+from wrenchid.detect import (
+    Detection,
+    DetectorConfig,
+    detect,
+    with_vehicle_thresholds,
+)
 from wrenchid.digest import file_sha256
 from wrenchid.errors import ConfigError, StreamMissing
 from wrenchid.estimate import (
@@ -29,9 +34,11 @@ from wrenchid.estimate import (
     TORQUE_MODELS,
     BiasReport,
     ControlWrench,
+    DragCompensation,
     EstimatorGains,
     WrenchEstimate,
     bias_report,
+    compensate_drag,
     estimate,
     estimator_input,
 )
@@ -41,11 +48,15 @@ from wrenchid.logs import open_log
 from wrenchid.recording import ReadOptions
 from wrenchid.vehicle import Vehicle
 
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
 __all__ = [
     "ONSET_WINDOW",
     "STREAMS",
     "ReplayOptions",
     "ReplayResult",
+    "detect_and_isolate",
     "onset_state",
     "plausibility_warnings",
     "run_replay",
@@ -56,7 +67,6 @@ STREAMS: tuple[str, ...] = (
     "velocity", "position",
 )
 """The streams replay reads."""
-
 
 
 @dataclass(frozen=True)
@@ -77,6 +87,8 @@ class ReplayOptions:
         strict: reader warnings become errors.
         latency: ``{stream: seconds}``: known delays of streams (e.g. ESC telemetry stamped on
             receipt); their stamps are moved earlier by that much before alignment.
+        drag: subtract the vehicle file's drag model (``drag``, ``rotor_drag``; air velocity =
+            ground velocity) from f̂_e before detection and isolation.
     """
 
     method: str = "hybrid"
@@ -91,6 +103,7 @@ class ReplayOptions:
     rate_hz: float | None = None
     strict: bool = False
     latency: tuple[tuple[str, float], ...] = ()
+    drag: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -131,7 +144,7 @@ class ReplayOptions:
                           "min_hit_fraction": self.isolation.min_hit_fraction},
             "topics": list(self.topics), "frame": self.frame, "start_s": self.start_s,
             "end_s": self.end_s, "rate_hz": self.rate_hz, "strict": self.strict,
-            "latency_s": dict(self.latency),
+            "latency_s": dict(self.latency), "drag": self.drag,
         }
 
 
@@ -153,6 +166,9 @@ class ReplayResult:
         warnings: messages for the user.
         log_sha256: sha256 of the log (of every file, for a directory), hashed while the log
             was processed.
+        drag: the drag model removed from the estimate before detection and isolation, or
+            None (no drag coefficients, no velocity, or ``options.drag`` off); ``estimate``
+            is the estimate before it was removed.
     """
 
     log: Path
@@ -167,6 +183,7 @@ class ReplayResult:
     bias: BiasReport
     warnings: tuple[str, ...] = ()
     log_sha256: str = ""
+    drag: DragCompensation | None = None
 
 
 def _require_streams(rec: Any, log: Path) -> None:
@@ -248,17 +265,17 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
     if opts.method == "momentum":
         used.append("velocity" if flight.has("velocity") else "position")
     valid = flight.valid_all(used)
-    velocity = flight.data.get("velocity")
     position = flight.data.get("position")
-    det = detect(est, opts.detector, mass=vehicle.mass, attitude=inp.attitude,
-                 velocity=velocity, position=position, valid=valid)
-    iso = isolate(det, est, vehicle, attitude=inp.attitude, position=position,
-                  config=opts.isolation)
+    drag, det, iso, threshold_notes = detect_and_isolate(est, flight, vehicle, opts,
+                                                         inp.attitude, valid)
+    if drag is not None:
+        valid = valid & drag.valid
     bias = bias_report(est, det.free_flight())
 
     warnings: list[str] = [i.message for i in flight.issues]
     warnings.extend(repaired)
     warnings.extend(control.notes)
+    warnings.extend(threshold_notes)
     bad = int(np.count_nonzero(~valid))
     if bad:
         warnings.append(f"{bad} samples ({bad / len(flight):.1%}) fall in gaps of "
@@ -279,10 +296,45 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
         warnings.append("no free-flight samples: the bias report is empty")
     warnings.extend(plausibility_warnings(control.tau, bias, vehicle))
     return ReplayResult(path, log_format, vehicle, opts, flight, control, est, det, iso, bias,
-                        tuple(warnings))
+                        tuple(warnings), drag=drag)
 
 
-FloatArray = NDArray[np.float64]
+def detect_and_isolate(est: WrenchEstimate, flight: Flight, vehicle: Vehicle,
+                       opts: ReplayOptions, attitude: FloatArray, valid: BoolArray
+                       ) -> tuple[DragCompensation | None, Detection, Isolation, list[str]]:
+    """The stages after the estimate: the drag model removed, detection, isolation.
+
+    Args:
+        est: the external-wrench estimate on the flight's grid (n samples), drag included.
+        flight: the aligned streams (velocity or position for the drag's air velocity and the
+            detector's wind test, position for the contact planes, rotor speeds for the rotor
+            drag).
+        vehicle: mass, hull, drag coefficients and the ``detector:`` thresholds.
+        opts: ``drag`` (remove the drag model), ``detector`` (explicit settings win over the
+            vehicle file's thresholds), ``isolation``, ``gains`` (the thresholds are used only
+            with the K_I,f they were measured with).
+        attitude: (n, 4) quaternions, body to world NED.
+        valid: (n,) samples where the estimate's inputs are valid (no events elsewhere).
+
+    Returns:
+        ``(drag, detection, isolation, notes)``: the drag removed (None without coefficients,
+        velocity or ``opts.drag``), the detection on the drag-free estimate with each
+        threshold's source, the contacts, and the threshold notes for the user.
+    """
+    drag = compensate_drag(est, vehicle, flight, attitude) if opts.drag else None
+    est_free = est if drag is None else drag.estimate  # drag removed
+    if drag is not None:
+        valid = valid & drag.valid
+    position = flight.data.get("position")
+    det_cfg, given, notes = with_vehicle_thresholds(opts.detector, vehicle, opts.gains.k_force)
+    det = detect(est_free, det_cfg, mass=vehicle.mass, attitude=attitude,
+                 velocity=flight.data.get("velocity"), position=position, valid=valid,
+                 drag_rate=None if drag is None else drag.rate)
+    det = replace(det, sources={**det.sources, **given})
+    iso = isolate(det, est_free, vehicle, attitude=attitude, position=position,
+                  config=opts.isolation)
+    return drag, det, iso, notes
+
 
 MAX_UPSAMPLING = 4.0
 """Largest ``rate_hz`` as a multiple of the IMU's rate."""

@@ -31,6 +31,7 @@ COMMANDS: tuple[str, ...] = (
     "wrenchid.cli.demo_cmd",
     "wrenchid.cli.batch_cmd",
     "wrenchid.cli.export_cmd",
+    "wrenchid.cli.calibrate_cmd",
 )
 """Modules that each add one command to the typer application (:mod:`wrenchid.cli.app`)
 through ``register(app)``."""
@@ -172,6 +173,11 @@ FLAGS: dict[str, str] = {
     "c2": "--c2",
     "state": "--state",
     "q_form": "--q-form",
+    "detector": "--detector",
+    "k_sigma": "--k-sigma",
+    "margin": "--margin",
+    "attach": "--attach",
+    "logs": "FREE_FLIGHT_LOG",
     "rotor_efficiency": "--rotor-efficiency",
     "log": "--log",
 }
