@@ -28,7 +28,7 @@ from wrenchid.calibrate import calibrate
 from wrenchid.cli import main
 from wrenchid.estimate import first_order_lowpass
 from wrenchid.outputs import ESTIMATE_COLUMNS, EVENT_COLUMNS, RunRecord, write_replay
-from wrenchid.replay import ReplayOptions, ReplayResult, run_replay
+from wrenchid.replay import ReplayOptions, ReplayResult, _events_text, run_replay
 from wrenchid.vehicle import Vehicle, load_vehicle
 
 pytestmark = pytest.mark.slow
@@ -586,3 +586,12 @@ def test_a_vehicle_crashing_against_a_wall_has_not_landed(tmp_path: Path, scenar
         if ev.kind == "landing":
             z = float(np.interp(ev.t_start, t, tr.z.to_numpy()))
             assert z > -0.3, (ev.t_start, z)  # only a landing near the floor (z = 0)
+
+
+def test_many_weak_events_make_one_warning_line() -> None:
+    """Runs of three or more consecutive event ids are joined, others listed."""
+    assert _events_text([4]) == "event 4"
+    assert _events_text([2, 3]) == "events 2, 3"
+    assert _events_text([9, 2, 3, 4, 5, 7, 8]) == "events 2-5, 7-9"
+    assert _events_text([2, 3, 4, 5, 7, 8]) == "events 2-5, 7, 8"
+    assert _events_text([1, 2, 3, 10, 11, 12]) == "events 1-3, 10-12"

@@ -285,18 +285,36 @@ def _run(path: Path, vehicle: Vehicle, opts: ReplayOptions) -> ReplayResult:
                         "located (add hull: {box: [...]} or vertices)")
     if position is None and iso.contacts:
         warnings.append("the log has no position stream: contact planes are not located")
-    for c in iso.contacts:
-        if "miss" in c.flags:
-            warnings.append(f"event {c.event_id}: the line of action misses the hull (more "
-                            "than one contact, or a hull that does not cover the vehicle)")
-        if "weak" in c.flags:
-            warnings.append(f"event {c.event_id}: the collision force is close to the "
-                            "detection threshold; its contact point is uncertain")
+    miss = [c.event_id for c in iso.contacts if "miss" in c.flags]
+    weak = [c.event_id for c in iso.contacts if "weak" in c.flags]
+    if miss:
+        warnings.append(f"{_events_text(miss)}: the line of action misses the hull (more "
+                        "than one contact, or a hull that does not cover the vehicle)")
+    if weak:
+        warnings.append(f"{_events_text(weak)}: the collision force is close to the "
+                        "detection threshold; "
+                        + ("its contact point is" if len(weak) == 1 else "their contact points are")
+                        + " uncertain")
     if bias.n_samples == 0:
         warnings.append("no free-flight samples: the bias report is empty")
     warnings.extend(plausibility_warnings(control.tau, bias, vehicle))
     return ReplayResult(path, log_format, vehicle, opts, flight, control, est, det, iso, bias,
                         tuple(warnings), drag=drag)
+
+
+def _events_text(ids: list[int]) -> str:
+    """``event 3`` or ``events 2-5, 8`` (runs of consecutive ids joined): one warning line for
+    many events."""
+    if len(ids) == 1:
+        return f"event {ids[0]}"
+    runs: list[list[int]] = []
+    for i in sorted(ids):
+        if runs and i == runs[-1][-1] + 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return "events " + ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 2 else
+                                 ", ".join(map(str, r)) for r in runs)
 
 
 def detect_and_isolate(est: WrenchEstimate, flight: Flight, vehicle: Vehicle,
