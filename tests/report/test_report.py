@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -19,18 +20,25 @@ import pandas as pd
 import pytest
 from htmlcheck import Cell, check_html, parse_tables, section_ids
 from report_data import (
+    NEW_KIND,
+    ROTOR_K_T,
     SYN_DETECT,
     SYN_EST_NORMAL,
     SYN_EST_PLANE,
     SYN_EST_POINT,
+    SYN_EXTRA_POINT,
     SYN_POINT,
     SYN_TRUE_ONSET,
     SYN_WALL_X,
+    write_rotor_stand,
 )
 
 from wrenchid.cli import main
+from wrenchid.detect import EVENT_KINDS
 from wrenchid.errors import ConfigError, DataError
 from wrenchid.report import build_report, write_report
+from wrenchid.report.assets import SCRIPTS
+from wrenchid.report.figures import event_color
 
 Build = Callable[..., str]
 
@@ -76,9 +84,88 @@ def test_html_is_valid_and_self_contained(built: dict[str, str]) -> None:
     for key, html in built.items():
         rep = check_html(html)
         assert rep.errors == [], f"{key}: {rep.errors[:10]}"
-        assert rep.tags.get("script", 0) == 1  # the one small inline script
+        # the page's own scripts and the chart library, inlined, and one JSON document per
+        # group of interactive figures
+        data = html.count('<script type="application/json" class="wr-data" id=')
+        assert rep.tags.get("script", 0) == 2 + len(SCRIPTS) + data
+        assert data == {"iss": 0, "replay": 1}.get(key, data)
+        assert key != "all" or data >= 2  # the two replays of the demo
         assert "http://" not in html.replace('xmlns="http://www.w3.org/2000/svg"', "") \
             .replace('xmlns:xlink="http://www.w3.org/1999/xlink"', "")
+
+
+def test_a_static_report_has_no_interactive_figures(synthetic_shared: tuple[Path, str],
+                                                    tmp_path: Path) -> None:
+    d, interactive = synthetic_shared
+    out = tmp_path / "static.html"
+    assert main(["report", str(d), "-o", str(out), "--static"]) == 0
+    static = out.read_text(encoding="utf-8")
+    rep = check_html(static)
+    assert rep.errors == []
+    assert rep.tags.get("script", 0) == 1  # the one that opens details for printing
+    assert "wr-data" not in static and 'class="plot live"' not in static
+    assert "uPlot" not in static
+    assert 'class="plot live"' in interactive
+    assert "uPlot 1.6.32 (MIT licence)" in interactive  # provenance names what is inlined
+    # the same static figures either way
+    assert re.findall(r"<svg .*?</svg>", static, re.S) == re.findall(r"<svg .*?</svg>",
+                                                                     interactive, re.S)
+
+
+def test_an_event_kind_the_report_does_not_know_is_drawn_and_listed(
+        new_kind_shared: tuple[Path, str]) -> None:
+    """A kind that wrenchid.detect does not list (written by a newer detector) passes the
+    readers and shows like the others: its row, its colour and legend entry, its marker."""
+    d, html = new_kind_shared
+    assert NEW_KIND not in EVENT_KINDS
+    rep = check_html(html)
+    assert rep.errors == []
+    headers, rows = _table(html, "events-")
+    kinds = {int(r[_col(headers, "id")].number or 0): r[_col(headers, "kind")].text for r in rows}
+    assert kinds == {1: "takeoff", 2: "collision", 3: "wind", 4: "landing", 5: NEW_KIND}
+    m = re.search(r'<script type="application/json" class="wr-data" id="[^"]*">(.*?)</script>',
+                  html, re.S)
+    assert m is not None
+    data = json.loads(m.group(1))
+    color = event_color(NEW_KIND)
+    assert data["kinds"][NEW_KIND] == {"color": color, "instant": False}
+    assert color not in {c["color"] for k, c in data["kinds"].items() if k != NEW_KIND}
+    ev = next(e for e in data["events"] if e["kind"] == NEW_KIND)
+    assert (ev["id"], ev["t0"], ev["t1"]) == (5, 7.5, 7.9)
+    assert f'id="{ev["row"]}"' in html  # the marker leads to the row
+    assert f"1 {NEW_KIND}" in html  # overview and facts: events by kind
+    # replay isolated it (run.json names the kind): Table V, the hull and the 3D view show it
+    th, trows = _table(html, "table-v-")
+    assert [r[0].text.split()[-2:] for r in trows] == [["#2", "collision"], ["#5", NEW_KIND]]
+    assert trows[1][_col(th, "n_z")].number == -1.0
+    shown = {e["id"]: e for e in data["view3d"]["events"]}
+    assert set(shown) == {2, 5} and shown[5]["kind"] == NEW_KIND
+    assert shown[5]["point"] == list(SYN_EXTRA_POINT)
+    static = build_report([d], interactive=False)
+    assert check_html(static).errors == []
+    assert _table(static, "events-")[1][4][1].text == NEW_KIND
+    assert color in static  # the event's shading in the static figures
+
+
+def test_detector_symbols_are_named_in_words(synthetic_shared: tuple[Path, str]) -> None:
+    """The detection figure's caption and its interactive legend say what cd, cd0 and H(f̂_e)
+    are, beside the symbols."""
+    html = synthetic_shared[1]
+    caption = re.search(r"<figcaption>Figure \d+\. (Collision detection: .*?)</figcaption>",
+                        html, re.S)
+    assert caption is not None
+    for words in ("the high-pass force H(f̂_e) of (40)", "the force magnitude ‖f̂_e‖",
+                  "collision flag cd (eq. 40)", "threshold flag cd0 (eq. 41)", "contact flag"):
+        assert words in caption.group(1), words
+    m = re.search(r'<script type="application/json" class="wr-data" id="[^"]*">(.*?)</script>',
+                  html, re.S)
+    assert m is not None
+    data = json.loads(m.group(1))
+    labels = [ln["label"] for p in data["charts"]["detection"]["panels"] for ln in p["lines"]]
+    assert "high-pass force H(f̂_e,x) (40)" in labels  # the interactive legend
+    assert [f["label"] for f in data["flags"].values()] == [
+        "collision flag cd (eq. 40)", "threshold flag cd0 (eq. 41)",
+        "contact flag (‖f̂_e‖ ≥ f_k for T_k)"]
 
 
 def test_every_figure_is_an_inline_svg(built: dict[str, str]) -> None:
@@ -452,3 +539,31 @@ def test_table_iv_leaves_out_rejected_values(tmp_path: Path) -> None:
     _, rows = table_iv([d])
     shown = {r[1]: r[2].value for r in rows}
     assert shown == {"k_T": 3.7e-8, "C_t": 0.11, "𝓘,xx": 2.9e-5}
+
+
+def _figures(html: str) -> list[tuple[str, str]]:
+    """(inline SVG, caption) of every figure."""
+    return re.findall(r'<figure id="fig-\d+"[^>]*>(<svg .*?</svg>).*?<figcaption>(.*?)'
+                      r"</figcaption>", html, re.S)
+
+
+def _dashed(svg: str) -> int:
+    return svg.count("stroke-dasharray")
+
+
+def test_thrust_figure_captions_name_only_the_lines_drawn(tmp_path: Path,
+                                                          built: dict[str, str]) -> None:
+    """The dashed fitted lines of the thrust-against-ω² figure are what its caption says:
+    one line T = k_T ω² for a rotor on a thrust stand, one per coaxial group on the F/T stand
+    (each line is drawn twice in the SVG: in the axes and as its legend sample)."""
+    html = build_report([write_rotor_stand(tmp_path)])
+    svg, cap = next(f for f in _figures(html) if "against the squared rotor speed" in f[1])
+    assert "dashed: the fitted line T = k_T ω²" in cap and "group" not in cap
+    assert _dashed(svg) == 2
+    _, rows = _table(html, "params-")
+    k_t = next(r for r in rows if r[0].text == "propulsion.main.k_t")[1].number
+    assert k_t == pytest.approx(ROTOR_K_T, rel=0.01)
+    svg, cap = next(f for f in _figures(built["identify"])
+                    if "against the sum of squared rotor speeds" in f[1])
+    assert "dashed: T = k_T Σω² with each group" in cap
+    assert _dashed(svg) == 4

@@ -35,14 +35,18 @@ DETECTOR_KEYS: dict[str, str] = {
     "t_k": "t_k",
     "k_sigma": "k_sigma",
     "floor": "floor_fraction",
+    "noise_window": "noise_window",
     "release": "release_ratio",
     "separation": "min_separation",
+    "load_ratio": "load_ratio",
+    "load_lean": "load_max_lean",
     "landed_fraction": "landed_fraction",
     "landed_time": "landed_min_time",
     "landed_speed": "landed_max_speed",
     "landed_lean": "landed_max_lean",
     "ground_onset": "ground_onset_fraction",
     "aero_speed": "aero_speed",
+    "max_wind": "max_wind",
     "touchdown_lookback": "touchdown_lookback",
     "touchdown_height": "touchdown_height",
     "settle": "settle_s",
@@ -101,6 +105,17 @@ def parse_detector(items: list[str] | None) -> DetectorConfig:
     return DetectorConfig(**kw)
 
 
+def _drag_line(result: ReplayResult) -> str:
+    if result.drag is not None:
+        return result.drag.describe()
+    if not result.options.drag:
+        return "off (--no-drag)"
+    veh = result.vehicle
+    if veh.drag is None and veh.rotor_drag is None:
+        return "none (the vehicle file has no drag or rotor_drag; wrenchid calibrate fits them)"
+    return "not applied: the log has no velocity or position for the air velocity"
+
+
 def summary(result: ReplayResult, out: Path, mcap: bool = False) -> str:
     """The text printed after a replay (``mcap``: ``results.mcap`` was written too)."""
     est, det, fl = result.estimate, result.detection, result.flight
@@ -109,9 +124,11 @@ def summary(result: ReplayResult, out: Path, mcap: bool = False) -> str:
         f"{fl.rate_hz:.1f} Hz, {fl.t[0]:.3f} to {fl.t[-1]:.3f} s",
         f"estimator:  {est.method}, K_I,f {est.gains.k_force.tolist()} 1/s, K_I,m "
         f"{est.gains.k_torque.tolist()} 1/s, control wrench from {result.control.source}",
-        f"thresholds: f_c {[round(x, 4) for x in det.f_c.tolist()]} N, f_k {det.f_k:.4g} N, "
+        f"thresholds: f_c {[round(x, 4) for x in det.f_c.tolist()]} N "
+        f"({det.sources.get('f_c', '?')}), f_k {det.f_k:.4g} N ({det.sources.get('f_k', '?')}), "
         f"T_k {det.config.t_k:g} s, high-pass {det.config.highpass} order "
         f"{det.config.order} at {det.config.cutoff_hz:g} Hz",
+        "drag model: " + _drag_line(result),
     ]
     cw = result.control
     if cw.propulsion:
@@ -167,10 +184,12 @@ def register(app: typer.Typer) -> None:
         detector: Annotated[list[str] | None, typer.Option(
             "--detector", metavar="KEY=VALUE",
             help="Detector setting, repeatable: type (butter|bessel), order, cutoff (Hz), "
-            "f_c (N, one or x,y,z), f_k (N), t_k (s), k_sigma, floor, release, separation (s), "
-            "landed_fraction, landed_time (s), landed_speed (m/s), landed_lean (deg), "
-            "ground_onset, "
-            "aero_speed (m/s), touchdown_lookback (s), touchdown_height (m), settle (s).")] = None,
+            "f_c (N, one or x,y,z), f_k (N), t_k (s), k_sigma, floor, noise_window (s), release, "
+            "separation (s), load_ratio, load_lean (deg), landed_fraction, landed_time (s), "
+            "landed_speed (m/s), landed_lean (deg), ground_onset, aero_speed (m/s), "
+            "max_wind (m/s), touchdown_lookback (s), touchdown_height (m), settle (s). "
+            "Thresholds not given come from the vehicle file's detector: section (wrenchid "
+            "calibrate), else from this flight's noise.")] = None,
         topic: TopicOpt = None,
         frame: FrameOpt = "auto",
         start: Annotated[float | None, typer.Option(
@@ -184,13 +203,16 @@ def register(app: typer.Typer) -> None:
             help="Known delay of a stream's stamps (e.g. rotor_speed=0.002 for ESC telemetry "
             "stamped on receipt); repeatable.")] = None,
         strict: StrictOpt = False,
+        no_drag: Annotated[bool, typer.Option(
+            "--no-drag", help="Do not subtract the vehicle file's drag model (drag, "
+            "rotor_drag) from the estimate before detection.")] = False,
         mcap: Annotated[bool, typer.Option(
             "--mcap/--no-mcap", help="Also write results.mcap (ROS 2 messages stamped with the "
             "log's clock, REP-103 frames) to open beside the log in Foxglove or PlotJuggler "
             "(default: on).")] = True,
     ) -> None:
-        """Estimate the external wrench, detect collisions, contacts, takeoff and landing, and
-        locate the contacts on the hull and in the world."""
+        """Estimate the external wrench, detect collisions, loads, contacts, takeoff and
+        landing, and locate the contacts on the hull and in the world."""
         from wrenchid.estimate import EstimatorGains
         from wrenchid.fileio import check_apart
         from wrenchid.outputs import write_replay
@@ -204,7 +226,7 @@ def register(app: typer.Typer) -> None:
             method=estimator, gains=gains, torque_model=torque_model,
             detector=parse_detector(detector), topics=tuple(topic or ()), frame=frame,
             start_s=start, end_s=end, rate_hz=rate, strict=strict,
-            latency=parse_latency(latency),
+            latency=parse_latency(latency), drag=not no_drag,
         )
         veh = load_vehicle(vehicle)
         result = run_replay(log, veh, opts)

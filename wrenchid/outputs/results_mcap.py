@@ -114,7 +114,7 @@ PLANE_SIDE_M = 0.3
 """Side of the square drawn for a contact plane (m): a display size, not a measured one."""
 
 _COLORS = {"collision": (1.0, 0.2, 0.2), "contact": (1.0, 0.6, 0.0), "wind": (0.3, 0.6, 1.0),
-           "takeoff": (0.3, 0.8, 0.3), "landing": (0.3, 0.8, 0.3)}
+           "load": (0.7, 0.47, 0.64), "takeoff": (0.3, 0.8, 0.3), "landing": (0.3, 0.8, 0.3)}
 _ARROW, _CUBE, _SPHERE, _TEXT = 0, 1, 2, 9
 _XYZ = ("x", "y", "z")
 

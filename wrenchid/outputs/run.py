@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from wrenchid.detect import EVENT_KINDS as DETECTED_KINDS
 from wrenchid.errors import ConfigError, DataError
 from wrenchid.estimate import BiasReport, EstimatorGains
 from wrenchid.fileio import Transaction, dumps
@@ -55,8 +56,8 @@ FloatArray = NDArray[np.float64]
 RUN_FORMAT_VERSION = 1
 """The version of ``run.json`` this wrenchid writes and the newest it reads."""
 
-EVENT_KINDS: tuple[str, ...] = ("collision", "contact", "wind", "takeoff", "landing")
-"""Event kinds, in the order of ``counts``."""
+EVENT_KINDS: tuple[str, ...] = DETECTED_KINDS
+"""Event kinds, in the order of ``counts`` (the detector's, :data:`wrenchid.detect.EVENT_KINDS`)."""
 
 _WRENCH = ("fe_x", "fe_y", "fe_z", "me_x", "me_y", "me_z")
 
@@ -418,10 +419,13 @@ def _bias(n: Node) -> BiasReport:
 
 
 def _contact(n: Node) -> Contact:
+    nan3 = np.full(3, np.nan)
+    body, world = n["force_body"].opt_numbers(3), n["force_world"].opt_numbers(3)
     return Contact(n["event_id"].integer(), n["point"].numbers(3), n["alpha"].number(),
                    n["plane_point"].numbers(3), n["normal"].numbers(3),
                    n["normal_body"].numbers(3), n["force"].number(), n["n_samples"].integer(),
-                   n["hit_fraction"].number(), n["spread"].number(), n["flags"].texts())
+                   n["hit_fraction"].number(), n["spread"].number(), n["flags"].texts(),
+                   nan3 if body is None else body, nan3 if world is None else world)
 
 
 @dataclass(frozen=True, eq=False)
