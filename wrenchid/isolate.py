@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy  # scipy.signal loads on first use: readers of results never pay for it
+import scipy  # its submodules load on first use: readers of results never pay for them
 from numpy.typing import ArrayLike, NDArray
 
 from wrenchid.errors import ConfigError, DataError

@@ -664,6 +664,10 @@ def finalize_series(
     issues.extend(local)
     if t.size == 0 and np.asarray(t_ns).size > 0:
         raise LogError(f"{path}: {name} ({where}): expected finite samples, got none")
+    if name == "rotor_speed":  # a judgement of the whole stream, not of its rows
+        hint = rotor_speed_unit_hint(v, source.unit)
+        if hint is not None:
+            issues.append(Issue("other", name, f"{path}: {name} ({where}): {hint}"))
     v, unit = convert_values(name, v, source, options, path)
     cols = columns if columns is not None else stream_columns(name, v.shape[1])
     return Series(name=name, t_ns=t, values=v, columns=cols, source=source, unit=unit)
@@ -685,9 +689,6 @@ def convert_values(name: str, values: FloatArray, source: Source, options: ReadO
     v = values
     unit = source.unit
     if name == "rotor_speed":
-        hint = rotor_speed_unit_hint(v, source.unit)
-        if hint is not None:
-            issues.append(Issue("other", name, f"{path}: {name} ({where}): {hint}"))
         v = _rotor_speed_rad_s(v, source.unit, options, f"{path}: {name} ({where})")
         unit = "rad/s"
     if name == "ft_wrench" and v.shape[1] == 6:

@@ -7,8 +7,8 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
+import scipy  # its submodules load on first use: readers of results never pay for them
 from numpy.typing import NDArray
-from scipy.signal import iirfilter
 
 from wrenchid.errors import ConfigError
 from wrenchid.frames import GRAVITY
@@ -212,8 +212,8 @@ class DetectorConfig:
         if self.cutoff_hz >= 0.5 * fs:
             raise _fail("cutoff", f"a cutoff below the Nyquist frequency ({0.5 * fs:g} Hz at "
                         "this sample rate)", f"{self.cutoff_hz:g} Hz")
-        b, a = iirfilter(self.order, self.cutoff_hz, btype="highpass", ftype=self.highpass,
-                         fs=fs, output="ba")
+        b, a = scipy.signal.iirfilter(self.order, self.cutoff_hz, btype="highpass",
+                                      ftype=self.highpass, fs=fs, output="ba")
         b = np.asarray(b, dtype=float) / a[0]
         a = np.asarray(a, dtype=float) / a[0]
         return b, a

@@ -45,8 +45,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy  # its submodules load on first use: readers of results never pay for them
 from numpy.typing import NDArray
-from scipy.ndimage import median_filter
 
 from wrenchid.detect.config import DetectorConfig
 from wrenchid.detect.events import Event
@@ -186,7 +186,7 @@ def _rises(sig: FlightSignals, cfg: DetectorConfig, s: int, e: int) -> list[tupl
     level_n = max(3, round(0.5 * cfg.noise_window / sig.dt)) | 1
     lo, hi = max(0, s - level_n), min(len(sig.t), e + level_n + 1)
     seg = sig.force[lo:hi]
-    level = np.column_stack([median_filter(seg[:, j], size=level_n, mode="nearest")
+    level = np.column_stack([scipy.ndimage.median_filter(seg[:, j], size=level_n, mode="nearest")
                              for j in range(3)])
     r = (seg - level)[s - lo:e - lo + 1]
     quiet = sig.quiet[s:e + 1]

@@ -11,8 +11,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy  # its submodules load on first use: readers of results never pay for them
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import lfilter
 
 from wrenchid.detect.config import DetectorConfig
 from wrenchid.errors import ConfigError, DataError
@@ -141,7 +141,7 @@ def highpass_norm(force: FloatArray, dt: float, config: DetectorConfig
         hi = min(n, lo + _BLOCK)
         blk = force[lo:hi]
         for j in range(3):
-            hp[j, lo:hi], zi[j] = lfilter(b, a, blk[:, j], zi=zi[j])
+            hp[j, lo:hi], zi[j] = scipy.signal.lfilter(b, a, blk[:, j], zi=zi[j])
         out = norm[lo:hi]
         np.multiply(blk[:, 0], blk[:, 0], out=out)
         out += blk[:, 1] * blk[:, 1]

@@ -9,9 +9,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy  # its submodules load on first use: readers of results never pay for them
 import yaml
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import nnls
 
 from wrenchid.errors import VehicleError
 from wrenchid.fileio import write_text
@@ -225,7 +225,7 @@ class Vehicle:
         if np.all(u_ls >= 0.0):
             u = u_ls
         else:
-            u = nnls(b, target)[0]
+            u = scipy.optimize.nnls(b, target)[0]
         speeds: FloatArray = np.sqrt(u)
         return speeds
 
