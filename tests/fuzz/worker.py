@@ -82,7 +82,17 @@ def serve(limit: int, fsize: int | None = None) -> None:
     if fsize is not None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
     signal.signal(signal.SIGALRM, _alarm)
-    import wrenchid.cli.app  # noqa: F401  (load the commands once, before the first run)
+    # Load the commands and the libraries they run on once, before the first run: a shared
+    # library mapped late, after earlier runs have spread the heap, can fail to find room
+    # under the address-space limit ("failed to map segment"), which is not the input's doing.
+    import scipy.linalg
+    import scipy.signal  # noqa: F401
+
+    import wrenchid.cli.app
+    import wrenchid.identify.api
+    import wrenchid.iss
+    import wrenchid.replay
+    import wrenchid.report  # noqa: F401
 
     answers = os.fdopen(os.dup(1), "w")
     sys.stdout = sys.stderr

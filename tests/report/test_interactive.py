@@ -178,16 +178,16 @@ def _view(n: int, events: pd.DataFrame, rate: float = 1000.0,
 
 
 def test_a_new_event_kind_gets_its_own_colour(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(figures, "EVENT_KINDS", (*figures.EVENT_KINDS, "load"))
-    c = event_color("load")
+    monkeypatch.setattr(figures, "EVENT_KINDS", (*figures.EVENT_KINDS, "tether"))
+    c = event_color("tether")
     assert c not in KIND_COLORS.values() and c != "#bbbbbb"
-    assert event_kinds({"load", "wind"}) == ["wind", "load"]
+    assert event_kinds({"tether", "wind"}) == ["wind", "tether"]
     unheard = event_color("unheard-of")  # not listed: a palette colour, the same each time
     assert unheard not in KIND_COLORS.values() and unheard == event_color("unheard-of")
-    v = _view(5000, _events([(1.0, 1.5)], kind="load"))
+    v = _view(5000, _events([(1.0, 1.5)], kind="tether"))
     g = replay_group("r", v, "events-r")
-    assert g.kinds == {"load": {"color": c, "instant": False}}
-    assert g.events[0]["kind"] == "load" and g.events[0]["row"] == "events-r-ev1"
+    assert g.kinds == {"tether": {"color": c, "instant": False}}
+    assert g.events[0]["kind"] == "tether" and g.events[0]["row"] == "events-r-ev1"
 
 
 # ---- labels and faces ----------------------------------------------------------------------

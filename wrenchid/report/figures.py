@@ -84,9 +84,10 @@ KIND_COLORS = {
 }
 """Colours of the event kinds the report has always drawn."""
 
-_PALETTE = ("#b279a2", "#9d755d", "#54a24b", "#eeca3b", "#ff9da6", "#79706e", "#439894",
-            "#d67195")
-"""Colours for the other kinds, in the order the detector lists them."""
+_PALETTE = ("#9d755d", "#54a24b", "#eeca3b", "#ff9da6", "#79706e", "#439894", "#d67195",
+            "#8c6bb1")
+"""Colours for the other kinds, in the order the detector lists them (none of them one of
+:data:`KIND_COLORS`, so that a kind never looks like another)."""
 
 INSTANT_KINDS = ("takeoff", "landing")
 """Kinds drawn as a dashed line at their time rather than a shaded span."""
