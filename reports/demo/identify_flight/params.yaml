@@ -51,7 +51,7 @@ ft_sensor:
 topics: {velocity: '/mocap/twist:twist.linear', rotor_current: '/motor_current:current'}
 identification:
   tool: wrenchid 0.1.0
-  created: '2026-12-21T21:59:37+00:00'
+  created: '2026-12-21T23:28:12+00:00'
   modes: [flight]
   options: {holdout: 0.3, loss: linear, cutoff_hz: null, rotor_inertia: auto, tare: auto,
     inertia: diagonal, hover: auto, cog: true, cog_torque: gravity}
@@ -111,6 +111,45 @@ identification:
       fit: flight.inertia
       std_error_naive: 3.013e-05
       prior: 0.000642
+    drag.x:
+      value: -0.024584758
+      unit: N·s/m
+      std_error: 0.04802
+      ci95: [-0.12393246, 0.074762941]
+      fit: flight.drag
+      std_error_naive: 0.03572
+      applied: false
+      note: 'not determined by these logs (negative: not a drag); the prior is kept'
+    drag.y:
+      value: 0.0078769408
+      unit: N·s/m
+      std_error: 0.003922
+      ci95: [-0.00034127138, 0.016095153]
+      fit: flight.drag
+      std_error_naive: 0.002479
+      applied: false
+      note: not determined by these logs (standard error 50% of the value, interval
+        contains 0); the prior is kept
+    drag.z:
+      value: 0.018360139
+      unit: N·s/m
+      std_error: 0.009546
+      ci95: [-0.0012791904, 0.037999469]
+      fit: flight.drag
+      std_error_naive: 0.006141
+      applied: false
+      note: not determined by these logs (standard error 52% of the value, interval
+        contains 0); the prior is kept
+    rotor_drag:
+      value: 5.5255365e-08
+      unit: N·s/m per rad/s
+      std_error: 6.932e-07
+      ci95: [-1.3960969e-06, 1.5066076e-06]
+      fit: flight.drag
+      std_error_naive: 5.023e-07
+      applied: false
+      note: not determined by these logs (standard error 1255% of the value, interval
+        contains 0); the prior is kept
   fits:
     flight.inertia:
       model: 𝓘 ω̇ + ω × (𝓘 ω) + 𝓜 S(v) r_g = Σ k_T ω² r_i×n_i + Σ δ_i (k_Q ω² + I_r
@@ -165,4 +204,4 @@ identification:
     samples_fit: 402
     samples_holdout: 173
     excluded: {invalid: 1, glitch: 0, ground_or_idle: 0, saturated: 0}
-  warnings: []
+  warnings: ['flight: no drag coefficient is determined by these logs']

@@ -51,7 +51,7 @@ ft_sensor:
 topics: {rotor_current: '/motor_current:current'}
 identification:
   tool: wrenchid 0.1.0
-  created: '2026-12-21T21:59:35+00:00'
+  created: '2026-12-21T23:28:12+00:00'
   modes: [stand]
   options: {holdout: 0.3, loss: linear, cutoff_hz: null, rotor_inertia: auto, tare: auto,
     inertia: diagonal, hover: auto, cog: true, cog_torque: gravity}
