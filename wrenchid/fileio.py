@@ -41,8 +41,8 @@ import numpy as np
 from wrenchid.errors import ConfigError, DataError, OutputError
 from wrenchid.limits import Limits, format_size
 
-__all__ = ["Transaction", "check_apart", "cleanup_live", "dumps", "loads", "read_json",
-           "sweep_stale", "to_jsonable", "write_text"]
+__all__ = ["Transaction", "check_apart", "cleanup_live", "dumps", "loads", "pid_alive",
+           "read_json", "sweep_stale", "to_jsonable", "write_text"]
 
 _TMP_RE = re.compile(r"^\.wrenchid-tmp-(\d+)-[0-9a-f]{8}\.")
 
@@ -69,7 +69,8 @@ def _remove(path: Path) -> None:
             path.unlink(missing_ok=True)
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (this process always; one of another user counts)."""
     if pid == os.getpid():
         return True
     try:
@@ -94,7 +95,7 @@ def sweep_stale(directory: Path) -> list[Path]:
         return removed
     for entry in entries:
         m = _TMP_RE.match(entry.name)
-        if m and not _pid_alive(int(m.group(1))):
+        if m and not pid_alive(int(m.group(1))):
             _remove(Path(entry.path))
             removed.append(Path(entry.path))
     return removed

@@ -44,7 +44,7 @@ from typing import Any
 import wrenchid
 from wrenchid.batch.journal import JOURNAL
 from wrenchid.batch.task import LogOutcome, LogTask, _one_line
-from wrenchid.fileio import cleanup_live, sweep_stale
+from wrenchid.fileio import cleanup_live, pid_alive, sweep_stale
 
 __all__ = ["WORKER_ENV", "run_pool"]
 
@@ -92,22 +92,12 @@ def _watch(parent: int) -> None:
     except ProcessLookupError:  # already gone
         pass
     except (AttributeError, OSError):  # no pidfd here: poll
-        while _alive(parent):
+        while pid_alive(parent):
             time.sleep(0.5)
     else:
         select.select([fd], [], [])
     cleanup_live()
     os._exit(1)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _init_worker(parent: int) -> None:

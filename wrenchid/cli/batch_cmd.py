@@ -10,8 +10,17 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from wrenchid.cli.common import FrameOpt, StrictOpt, TopicOpt, echo, warn
-from wrenchid.cli.replay_cmd import parse_detector, parse_gain, parse_latency
+from wrenchid.cli.common import (
+    FrameOpt,
+    KForceOpt,
+    KTorqueOpt,
+    StrictOpt,
+    TopicOpt,
+    TorqueModelOpt,
+    echo,
+    warn,
+)
+from wrenchid.cli.replay_cmd import estimator_gains, parse_detector, parse_latency
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -158,12 +167,9 @@ def register(app: typer.Typer) -> None:
             "--force", help="Replay every log, even the unchanged ones.")] = False,
         estimator: Annotated[str, typer.Option(
             "--estimator", help="hybrid (default), momentum or acceleration.")] = "hybrid",
-        k_force: Annotated[str, typer.Option(
-            "--k-force", help="Force estimator gain K_I,f (1/s): one value or x,y,z.")] = "50",
-        k_torque: Annotated[str, typer.Option(
-            "--k-torque", help="Torque estimator gain K_I,m (1/s): one value or x,y,z.")] = "30",
-        torque_model: Annotated[str, typer.Option(
-            "--torque-model", help="speed, speed-accel or current.")] = "speed",
+        k_force: KForceOpt = "50",
+        k_torque: KTorqueOpt = "30",
+        torque_model: TorqueModelOpt = "speed",
         detector: Annotated[list[str] | None, typer.Option(
             "--detector", metavar="KEY=VALUE",
             help="Detector setting, repeatable (the keys of `wrenchid replay`).")] = None,
@@ -179,11 +185,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         from wrenchid.batch.inputs import DEFAULT_INCLUDE
         from wrenchid.batch.runner import run_batch
-        from wrenchid.estimate import EstimatorGains
         from wrenchid.replay import ReplayOptions
 
-        gains = EstimatorGains(parse_gain(k_force, "--k-force"),
-                               parse_gain(k_torque, "--k-torque"))
+        gains = estimator_gains(k_force, k_torque)
         opts = ReplayOptions(method=estimator, gains=gains, torque_model=torque_model,
                              detector=parse_detector(detector), topics=tuple(topic or ()),
                              frame=frame, rate_hz=rate, strict=strict,

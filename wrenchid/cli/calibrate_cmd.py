@@ -8,8 +8,17 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from wrenchid.cli.common import FrameOpt, StrictOpt, TopicOpt, VehicleOpt, warn
-from wrenchid.cli.replay_cmd import parse_detector, parse_gain, parse_latency
+from wrenchid.cli.common import (
+    FrameOpt,
+    KForceOpt,
+    KTorqueOpt,
+    StrictOpt,
+    TopicOpt,
+    TorqueModelOpt,
+    VehicleOpt,
+    warn,
+)
+from wrenchid.cli.replay_cmd import estimator_gains, parse_detector, parse_latency
 from wrenchid.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -86,12 +95,9 @@ def register(app: typer.Typer) -> None:
             "--no-rotor-drag", help="Fit the body drag only.")] = False,
         estimator: Annotated[str, typer.Option(
             "--estimator", help="hybrid, momentum or acceleration.")] = "hybrid",
-        k_force: Annotated[str, typer.Option(
-            "--k-force", help="Force estimator gain K_I,f (1/s): one value or x,y,z.")] = "50",
-        k_torque: Annotated[str, typer.Option(
-            "--k-torque", help="Torque estimator gain K_I,m (1/s).")] = "30",
-        torque_model: Annotated[str, typer.Option(
-            "--torque-model", help="speed, speed-accel or current.")] = "speed",
+        k_force: KForceOpt = "50",
+        k_torque: KTorqueOpt = "30",
+        torque_model: TorqueModelOpt = "speed",
         detector: Annotated[list[str] | None, typer.Option(
             "--detector", metavar="KEY=VALUE", help="Detector setting the thresholds are "
             "measured with, as for replay (type, order, cutoff, noise_window, floor, ...); "
@@ -107,7 +113,6 @@ def register(app: typer.Typer) -> None:
         flights, and write them into the vehicle file (drag, rotor_drag, detector:,
         calibration:)."""
         from wrenchid.calibrate import CalibrateOptions, calibrate, write_calibration
-        from wrenchid.estimate import EstimatorGains
         from wrenchid.replay import ReplayOptions
         from wrenchid.vehicle import load_vehicle
 
@@ -118,8 +123,7 @@ def register(app: typer.Typer) -> None:
             raise ConfigError("--detector: f_c and f_k are what calibrate sets; leave them out")
         ropts = ReplayOptions(
             method=estimator, torque_model=torque_model, detector=cfg,
-            gains=EstimatorGains(parse_gain(k_force, "--k-force"),
-                                 parse_gain(k_torque, "--k-torque")),
+            gains=estimator_gains(k_force, k_torque),
             topics=tuple(topic or ()), frame=frame, strict=strict,
             latency=parse_latency(latency))
         opts = CalibrateOptions(replay=ropts, k_sigma=k_sigma, margin=margin, holdout=holdout,

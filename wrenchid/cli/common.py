@@ -24,9 +24,12 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FrameOpt",
+    "KForceOpt",
+    "KTorqueOpt",
     "SampleRateOpt",
     "StrictOpt",
     "TopicOpt",
+    "TorqueModelOpt",
     "VehicleOpt",
     "echo",
     "parse_numbers",
@@ -70,6 +73,12 @@ VehicleOpt = Annotated[
     Path,
     typer.Option("--vehicle", "-v", help="Vehicle file (YAML), see README: Vehicle file."),
 ]
+KForceOpt = Annotated[str, typer.Option(
+    "--k-force", help="Force estimator gain K_I,f (1/s): one value or x,y,z.")]
+KTorqueOpt = Annotated[str, typer.Option(
+    "--k-torque", help="Torque estimator gain K_I,m (1/s): one value or x,y,z.")]
+TorqueModelOpt = Annotated[str, typer.Option(
+    "--torque-model", help="speed, speed-accel or current.")]
 
 _FRAMES = ("auto", "ros", "ned")
 

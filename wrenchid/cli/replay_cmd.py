@@ -10,6 +10,8 @@ import typer
 
 from wrenchid.cli.common import (
     FrameOpt,
+    KForceOpt,
+    KTorqueOpt,
     StrictOpt,
     TopicOpt,
     VehicleOpt,
@@ -21,10 +23,11 @@ from wrenchid.errors import ConfigError
 
 if TYPE_CHECKING:
     from wrenchid.detect import DetectorConfig
+    from wrenchid.estimate import EstimatorGains
     from wrenchid.replay import ReplayResult
 
-__all__ = ["DETECTOR_KEYS", "parse_detector", "parse_gain", "parse_latency", "register",
-           "summary"]
+__all__ = ["DETECTOR_KEYS", "estimator_gains", "parse_detector", "parse_gain", "parse_latency",
+           "register", "summary"]
 
 DETECTOR_KEYS: dict[str, str] = {
     "type": "highpass",
@@ -58,6 +61,13 @@ def parse_gain(text: str, option: str) -> float | tuple[float, float, float]:
     """``50`` or ``40,40,60`` as gains (1/s); ConfigError naming ``option`` otherwise."""
     vals = parse_numbers(text, option, (1, 3), positive=True, what="(1/s)")
     return vals[0] if len(vals) == 1 else (vals[0], vals[1], vals[2])
+
+
+def estimator_gains(k_force: str, k_torque: str) -> EstimatorGains:
+    """The estimator gains of the ``--k-force`` and ``--k-torque`` options."""
+    from wrenchid.estimate import EstimatorGains
+
+    return EstimatorGains(parse_gain(k_force, "--k-force"), parse_gain(k_torque, "--k-torque"))
 
 
 def parse_latency(items: list[str] | None) -> tuple[tuple[str, float], ...]:
@@ -174,10 +184,8 @@ def register(app: typer.Typer) -> None:
         estimator: Annotated[str, typer.Option(
             "--estimator", help="hybrid (accelerometer force, momentum torque; default), "
             "momentum (needs velocity) or acceleration.")] = "hybrid",
-        k_force: Annotated[str, typer.Option(
-            "--k-force", help="Force estimator gain K_I,f (1/s): one value or x,y,z.")] = "50",
-        k_torque: Annotated[str, typer.Option(
-            "--k-torque", help="Torque estimator gain K_I,m (1/s): one value or x,y,z.")] = "30",
+        k_force: KForceOpt = "50",
+        k_torque: KTorqueOpt = "30",
         torque_model: Annotated[str, typer.Option(
             "--torque-model", help="Control torque from rotor speeds (speed), speeds and "
             "rotor acceleration (speed-accel), or motor currents (current).")] = "speed",
@@ -213,15 +221,13 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Estimate the external wrench, detect collisions, loads, contacts, takeoff and
         landing, and locate the contacts on the hull and in the world."""
-        from wrenchid.estimate import EstimatorGains
         from wrenchid.fileio import check_apart
         from wrenchid.outputs import write_replay
         from wrenchid.replay import ReplayOptions, run_replay
         from wrenchid.vehicle import load_vehicle
 
         check_apart(output, [log, vehicle], "out_dir")
-        gains = EstimatorGains(parse_gain(k_force, "--k-force"),
-                               parse_gain(k_torque, "--k-torque"))
+        gains = estimator_gains(k_force, k_torque)
         opts = ReplayOptions(
             method=estimator, gains=gains, torque_model=torque_model,
             detector=parse_detector(detector), topics=tuple(topic or ()), frame=frame,
